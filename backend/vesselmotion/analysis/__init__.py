@@ -1,0 +1,1 @@
+"""Pure analysis: statistics, spectra, comparison with a reference, under-keel clearance."""

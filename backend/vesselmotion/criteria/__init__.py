@@ -1,0 +1,1 @@
+"""Alarm rules: presets, windows and the alarm state machine (pure)."""

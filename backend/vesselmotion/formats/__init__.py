@@ -1,0 +1,1 @@
+"""Readers and writers of the public interchange formats of ../shared/formats.md."""

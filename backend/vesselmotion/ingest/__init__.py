@@ -1,0 +1,1 @@
+"""Frame sources with real timestamps, and the measuring pipeline (vision + motion)."""

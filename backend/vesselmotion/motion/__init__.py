@@ -1,0 +1,1 @@
+"""Pure maths: rotations (one convention, named functions), poses -> six motions, Froude scaling."""

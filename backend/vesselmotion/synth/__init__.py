@@ -1,0 +1,1 @@
+"""Synthetic scenes with ground truth: a model vessel with targets, seen by one camera."""

@@ -1,0 +1,1 @@
+"""Pure numpy + OpenCV: camera model and calibration, detectors, pose solvers, sub-pixel work."""
