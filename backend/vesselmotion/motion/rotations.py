@@ -20,6 +20,8 @@ __all__ = [
     "matrix_from_rotvec",
     "rotvec_from_matrix",
     "rotation_angle",
+    "nearest_rotation",
+    "mean_rotation",
 ]
 
 _GIMBAL_EPS = 1e-9
@@ -74,8 +76,9 @@ def rpy_from_matrix(R) -> np.ndarray:
     if M.shape[-2:] != (3, 3):
         raise ValueError(f"R must have shape (3, 3) or (N, 3, 3), got {M.shape}")
     sp = np.clip(-M[..., 2, 0], -1.0, 1.0)
-    pitch = np.arcsin(sp)
     cp_sq = M[..., 0, 0] ** 2 + M[..., 1, 0] ** 2
+    # atan2 rather than arcsin: accurate to rounding even next to gimbal lock.
+    pitch = np.arctan2(-M[..., 2, 0], np.sqrt(cp_sq))
     locked = cp_sq < _GIMBAL_EPS**2
     roll = np.where(locked, 0.0, np.arctan2(M[..., 2, 1], M[..., 2, 2]))
     yaw_free = np.arctan2(M[..., 1, 0], M[..., 0, 0])
@@ -120,3 +123,29 @@ def rotation_angle(R_a, R_b) -> float:
     """Angle (radians) of the rotation that takes ``R_a`` to ``R_b`` (geodesic distance)."""
     M = np.asarray(R_a, dtype=float).T @ np.asarray(R_b, dtype=float)
     return float(np.arccos(np.clip((np.trace(M) - 1) / 2, -1.0, 1.0)))
+
+
+def nearest_rotation(M) -> np.ndarray:
+    """The rotation matrix (3, 3) closest to ``M`` (3, 3) in the Frobenius norm.
+
+    Projection onto SO(3) by SVD, ``U diag(1, 1, det(U V^T)) V^T``; the sign fix keeps the
+    result a proper rotation (det = +1) even when ``M`` is near a reflection.
+    """
+    A = np.asarray(M, dtype=float).reshape(3, 3)
+    U, _, Vt = np.linalg.svd(A)
+    D = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(U @ Vt))) or 1.0])
+    return U @ D @ Vt
+
+
+def mean_rotation(R) -> np.ndarray:
+    """Chordal L2 mean (3, 3) of rotations ``R`` (N, 3, 3), N >= 1.
+
+    Minimises the sum of squared Frobenius distances to the inputs: the arithmetic mean
+    of the matrices projected onto SO(3) (:func:`nearest_rotation`). It is left- and
+    right-invariant (``mean(A R_i B) = A mean(R_i) B``) and equals the usual quaternion
+    average (Markley et al., 2007).
+    """
+    Rs = np.asarray(R, dtype=float)
+    if Rs.ndim != 3 or Rs.shape[1:] != (3, 3) or Rs.shape[0] == 0:
+        raise ValueError(f"R must have shape (N, 3, 3) with N >= 1, got {Rs.shape}")
+    return nearest_rotation(Rs.mean(axis=0))
