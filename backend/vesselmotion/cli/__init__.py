@@ -29,3 +29,4 @@ def main() -> None:
 
 
 # Sub-commands (one module each).
+from . import calibrate as _calibrate  # noqa: E402,F401

@@ -45,6 +45,9 @@ class CameraModel:
             raise ValueError(f"camera_matrix must have shape (3, 3), got {K.shape}")
         if not (K[0, 0] > 0 and K[1, 1] > 0) or not np.allclose(K[2], [0, 0, 1]):
             raise ValueError("camera_matrix must have fx, fy > 0 and last row [0, 0, 1]")
+        if K[0, 1] != 0 or K[1, 0] != 0:
+            # OpenCV's projection (and so every calibration and solver here) has no skew.
+            raise ValueError(f"camera_matrix must have zero skew (OpenCV's model), got K[0][1] = {K[0, 1]}")
         d = np.asarray(self.dist_coeffs, dtype=float).reshape(-1)
         if d.size not in _VALID_DIST_LENGTHS:
             raise ValueError(
@@ -84,8 +87,28 @@ class CameraModel:
         P = np.asarray(points_cam_m, dtype=float).reshape(-1, 3)
         if P.shape[0] == 0:
             return np.empty((0, 2))
-        xy, _ = cv2.projectPoints(P, np.zeros(3), np.zeros(3), self.camera_matrix, self.dist_coeffs)
-        return xy.reshape(-1, 2)
+        if self.dist_coeffs.size > 8:
+            xy, _ = cv2.projectPoints(P, np.zeros(3), np.zeros(3), self.camera_matrix, self.dist_coeffs)
+            return xy.reshape(-1, 2)
+        return self._project_numpy(P)
+
+    def _project_numpy(self, P: np.ndarray) -> np.ndarray:
+        """OpenCV's model for up to 8 coefficients (k1 k2 p1 p2 k3 k4 k5 k6), vectorised.
+
+        Same equations as ``cv2.projectPoints`` (a test checks them against it) without its
+        per-call Jacobian work, which dominates for the few hundred points of a frame.
+        """
+        d = np.zeros(8)
+        d[: self.dist_coeffs.size] = self.dist_coeffs
+        k1, k2, p1, p2, k3, k4, k5, k6 = d
+        x = P[:, 0] / P[:, 2]
+        y = P[:, 1] / P[:, 2]
+        r2 = x * x + y * y
+        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        K = self.camera_matrix
+        return np.column_stack([K[0, 0] * xd + K[0, 2], K[1, 1] * yd + K[1, 2]])
 
     def project_pose(self, points_obj_m, R_cam_from_obj, t_cam_from_obj) -> np.ndarray:
         """Project object-frame points (N, 3) seen with pose (R, t) to raw pixels (N, 2)."""

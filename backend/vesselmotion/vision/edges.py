@@ -1,0 +1,319 @@
+"""Sub-pixel edge measurement along predicted model edges, and corners from line fits.
+
+Why not ``cornerSubPix``: it is made for chessboard saddle points and is biased by
+0.2-0.8 px on the L- and Y-shaped corners of a cube (field notes). Instead, every visible
+model edge is sampled along its predicted image position; at each sample the intensity
+profile across the edge is searched for the gradient peak (located to sub-pixel by a
+parabola through the log of the gradient magnitudes, exact for a Gaussian-blurred step);
+the edge points are undistorted and a straight line is fitted to them by weighted total
+least squares (weights = gradient strength); corners are intersections of their edges'
+lines. Lens distortion curves straight edges in the raw image, which is why the fit is done
+on undistorted points.
+
+Coordinates: raw pixels as in formats.md (origin at the centre of the top-left pixel);
+"undistorted pixels" are those of an ideal camera with the same matrix K and no distortion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .camera import CameraModel
+
+__all__ = [
+    "intersect_line_sets",
+    "EdgeSearch",
+    "EdgeLine",
+    "sample_segments",
+    "measure_edges",
+    "intersect_lines",
+]
+
+
+@dataclass(frozen=True)
+class EdgeSearch:
+    """How edges are searched.
+
+    Attributes
+    ----------
+    radius_px : float
+        Half-length of the search profile across the predicted edge, pixels.
+    spacing_px : float
+        Distance between samples along the edge, pixels.
+    trim_px : float
+        Samples closer than this to either end of the edge are skipped: near a corner the
+        profile mixes the two edges that meet there.
+    min_points : int
+        Fewest accepted edge points for a line to be reported.
+    """
+
+    radius_px: float = 4.0
+    spacing_px: float = 1.0
+    trim_px: float = 3.5
+    min_points: int = 6
+
+
+@dataclass(frozen=True)
+class EdgeLine:
+    """A fitted straight edge in undistorted pixels: points x with ``normal . x = offset``.
+
+    Attributes
+    ----------
+    normal : ndarray (2,)
+        Unit normal.
+    offset : float
+        Signed distance of the line from the origin, undistorted pixels.
+    sigma_px : float
+        Standard deviation of the offset (from the fit residuals), pixels.
+    n_points : int
+        Edge points the fit used.
+    polarity : float
+        +1 or -1: sign of the intensity gradient along the search direction.
+    strength : float
+        Median gradient magnitude at the accepted edge points (grey levels per pixel).
+    """
+
+    normal: np.ndarray
+    offset: float
+    sigma_px: float
+    n_points: int
+    polarity: float
+    strength: float
+
+
+def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: float, trim_px: float):
+    """Sample points along 3-D segments, projected with distortion.
+
+    Parameters
+    ----------
+    ends_cam_m : ndarray (E, 2, 3)
+        Segment end points in camera axes, metres.
+
+    Returns
+    -------
+    xy_px : ndarray (M, 2)
+        Raw-pixel sample positions of all segments, concatenated.
+    normal : ndarray (M, 2)
+        Unit normals of the projected segment at each sample (raw image).
+    seg : ndarray (M,) of int
+        Index of the segment each sample belongs to.
+    """
+    ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
+    if ends.shape[0] == 0:
+        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int)
+    # One projection for the segment ends first (their image lengths set the sampling).
+    ends_px = camera.project(ends.reshape(-1, 3)).reshape(-1, 2, 2)
+    length = np.linalg.norm(ends_px[:, 1] - ends_px[:, 0], axis=1)
+    fracs, segs = [], []
+    for i, L in enumerate(length):
+        usable = L - 2 * trim_px
+        if usable <= spacing_px:
+            continue
+        n = int(usable // spacing_px) + 1
+        along_px = trim_px + 0.5 * (usable - (n - 1) * spacing_px) + np.arange(n) * spacing_px
+        fracs.append(along_px / L)
+        segs.append(np.full(n, i))
+    if not fracs:
+        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int)
+    f = np.concatenate(fracs)
+    seg = np.concatenate(segs)
+    eps = 1e-3
+    a, b = ends[seg, 0], ends[seg, 1] - ends[seg, 0]
+    P = np.concatenate([a + f[:, None] * b,
+                        a + np.minimum(f + eps, 1.0)[:, None] * b,
+                        a + np.maximum(f - eps, 0.0)[:, None] * b])
+    proj = camera.project(P).reshape(3, -1, 2)
+    xy = proj[0]
+    d = proj[1] - proj[2]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    return xy, normal, seg
+
+
+def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius_px: float,
+                   polarity: np.ndarray):
+    """Sub-pixel gradient peak along each profile.
+
+    Returns (offset_px (M,), strength (M,), sign (M,), valid (M,)). ``polarity`` (M,) is
+    +1/-1 where the edge's sign is known, 0 where any sign is accepted.
+    """
+    r = int(np.ceil(radius_px)) + 2  # +1 for the gradient, +1 for the peak test
+    k = np.arange(-r, r + 1, dtype=np.float32)
+    mx = (xy[:, 0:1] + normal[:, 0:1] * k).astype(np.float32)
+    my = (xy[:, 1:2] + normal[:, 1:2] * k).astype(np.float32)
+    prof = cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    prof = prof.astype(np.float32)
+    g = 0.5 * (prof[:, 2:] - prof[:, :-2])  # gradient at k[1:-1]
+    sign_known = polarity != 0
+    gs = np.where(sign_known[:, None], g * polarity[:, None], np.abs(g))
+    centre = g.shape[1] // 2
+    inner = int(np.floor(radius_px))
+    lo, hi = centre - inner, centre + inner
+    window = gs[:, lo:hi + 1]
+    # Among strong local maxima take the one nearest the prediction: a neighbouring parallel
+    # edge (a narrow face seen obliquely) must not win over the right one.
+    left = gs[:, lo - 1:hi]
+    right = gs[:, lo + 1:hi + 2]
+    is_max = (window >= left) & (window > right)
+    strong = window >= 0.5 * window.max(axis=1, keepdims=True)
+    cand = is_max & strong & (window > 0)
+    dist = np.abs(np.arange(window.shape[1]) - inner)
+    score = np.where(cand, dist[None, :], 10**6)
+    j = np.argmin(score, axis=1)
+    valid = cand[np.arange(len(j)), j]
+    jj = j + lo
+    rows = np.arange(len(j))
+    gm = np.maximum(gs[rows, jj - 1], 1e-3)
+    g0 = np.maximum(gs[rows, jj], 1e-3)
+    gp = np.maximum(gs[rows, jj + 1], 1e-3)
+    lm, l0, lp = np.log(gm), np.log(g0), np.log(gp)
+    denom = lm - 2 * l0 + lp
+    delta = np.where(denom < -1e-9, 0.5 * (lm - lp) / np.where(denom < -1e-9, denom, -1.0), 0.0)
+    delta = np.clip(delta, -0.5, 0.5)
+    offset = (jj - centre) + delta
+    sign = np.sign(g[rows, jj])
+    return offset.astype(float), g0.astype(float), sign, valid
+
+
+def _fit_lines(pts: np.ndarray, w: np.ndarray, seg: np.ndarray, n_seg: int):
+    """Weighted total-least-squares lines of all segments at once.
+
+    Returns normal (E, 2), offset (E,), residual of every point (M,) and the weight sum
+    per segment (E,), from closed-form weighted second moments.
+    """
+    sw = np.bincount(seg, w, n_seg)
+    sw_safe = np.where(sw > 0, sw, 1.0)
+    cx = np.bincount(seg, w * pts[:, 0], n_seg) / sw_safe
+    cy = np.bincount(seg, w * pts[:, 1], n_seg) / sw_safe
+    dx, dy = pts[:, 0] - cx[seg], pts[:, 1] - cy[seg]
+    sxx = np.bincount(seg, w * dx * dx, n_seg)
+    syy = np.bincount(seg, w * dy * dy, n_seg)
+    sxy = np.bincount(seg, w * dx * dy, n_seg)
+    theta = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # direction of the major axis
+    normal = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
+    offset = normal[:, 0] * cx + normal[:, 1] * cy
+    res = pts[:, 0] * normal[seg, 0] + pts[:, 1] * normal[seg, 1] - offset[seg]
+    return normal, offset, res, sw
+
+
+def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray,
+                  search: EdgeSearch, polarity=None) -> list[EdgeLine | None]:
+    """Measure straight model edges in a raw greyscale image.
+
+    Parameters
+    ----------
+    image : ndarray (H, W) uint8 or float32
+    ends_cam_m : ndarray (E, 2, 3)
+        Predicted edge end points in camera axes (metres).
+    search : EdgeSearch
+    polarity : array-like (E,) or None
+        Expected gradient sign per edge (+1/-1), 0 or None where unknown.
+
+    Returns
+    -------
+    list of EdgeLine or None, length E
+        None where too few edge points were found.
+    """
+    ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
+    E = ends.shape[0]
+    pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
+    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px)
+    out: list[EdgeLine | None] = [None] * E
+    if seg.size == 0:
+        return out
+    offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg])
+    und = camera.undistorted_pixels(xy + normal * offset[:, None])
+    return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points)
+
+
+def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: int):
+    """Robust line per segment: drop weak points (< 0.3 x the segment's mean strength), fit,
+    drop points beyond 3 robust sigmas (at least 0.25 px), refit."""
+    mean_strength = np.bincount(seg, strength * valid, n_seg) / np.maximum(np.bincount(seg, valid, n_seg), 1)
+    keep = valid & (strength >= 0.3 * mean_strength[seg])
+    counts = np.bincount(seg, keep, n_seg)
+    normal, off, res, _ = _fit_lines(pts[keep], strength[keep], seg[keep], n_seg)
+    res_all = pts[:, 0] * normal[seg, 0] + pts[:, 1] * normal[seg, 1] - off[seg]
+    # Mean absolute deviation x 1.25 estimates a Gaussian sigma without a per-edge median.
+    mad = 1.25 * np.bincount(seg[keep], np.abs(res), n_seg) / np.maximum(counts, 1)
+    keep &= np.abs(res_all) <= np.maximum(3 * mad, 0.25)[seg]
+    counts = np.bincount(seg, keep, n_seg)
+    normal, off, res, sw = _fit_lines(pts[keep], strength[keep], seg[keep], n_seg)
+    sk, wk = seg[keep], strength[keep]
+    var = np.bincount(sk, wk * res**2, n_seg) / np.where(sw > 0, sw, 1.0)
+    sigma = np.sqrt(var * counts / np.maximum(counts - 2, 1) / np.maximum(counts, 1))
+    pol = np.sign(np.bincount(sk, sign[keep], n_seg))
+    med_strength = np.bincount(sk, wk, n_seg) / np.maximum(counts, 1)
+    out: list[EdgeLine | None] = []
+    for e in range(n_seg):
+        if counts[e] < min_points:
+            out.append(None)
+        else:
+            out.append(EdgeLine(normal[e], float(off[e]), float(sigma[e]), int(counts[e]),
+                                float(pol[e]) or 1.0, float(med_strength[e])))
+    return out
+
+
+def intersect_lines(lines: list[EdgeLine]):
+    """Least-squares intersection of two or more lines (undistorted pixels).
+
+    Returns
+    -------
+    xy : ndarray (2,)
+    sigma_px : float
+        Root-mean-square of the position's standard deviations from the lines' offset
+        uncertainties (a scalar uncertainty for weighting).
+    None when fewer than two lines or they are nearly parallel (< 10 degrees apart).
+    """
+    if len(lines) < 2:
+        return None
+    N = np.array([ln.normal for ln in lines])
+    d = np.array([ln.offset for ln in lines])
+    w = 1.0 / np.array([max(ln.sigma_px, 1e-3) for ln in lines]) ** 2
+    a = float(w @ (N[:, 0] * N[:, 0]))
+    b = float(w @ (N[:, 0] * N[:, 1]))
+    c = float(w @ (N[:, 1] * N[:, 1]))
+    det = a * c - b * b
+    # Reject nearly parallel lines: |sin| between the two most different normals < sin 10 deg.
+    cross = np.abs(N[:, None, 0] * N[None, :, 1] - N[:, None, 1] * N[None, :, 0]).max()
+    if cross < np.sin(np.radians(10)) or det <= 0:
+        return None
+    inv = np.array([[c, -b], [-b, a]]) / det
+    xy = inv @ np.array([w @ (N[:, 0] * d), w @ (N[:, 1] * d)])
+    return xy, float(np.sqrt((inv[0, 0] + inv[1, 1]) / 2))
+
+
+def intersect_line_sets(normal: np.ndarray, offset: np.ndarray, sigma: np.ndarray, sets: np.ndarray):
+    """Vectorised :func:`intersect_lines` for many corners.
+
+    Parameters
+    ----------
+    normal : ndarray (E, 2), offset : ndarray (E,), sigma : ndarray (E,)
+        The measured lines (NaN rows for edges without a line).
+    sets : ndarray (C, 3) of int
+        For each corner the indices of up to 3 lines, -1 where absent.
+
+    Returns
+    -------
+    xy : ndarray (C, 2), sigma_px : ndarray (C,), ok : ndarray (C,) of bool
+    """
+    C = sets.shape[0]
+    idx = np.where(sets >= 0, sets, 0)
+    present = (sets >= 0) & np.isfinite(offset[idx])
+    N = np.where(present[..., None], normal[idx], 0.0)
+    w = np.where(present, 1.0 / np.maximum(np.nan_to_num(sigma[idx], nan=1.0), 1e-3) ** 2, 0.0)
+    d = np.where(present, np.nan_to_num(offset[idx]), 0.0)
+    a = (w * N[..., 0] ** 2).sum(1)
+    b = (w * N[..., 0] * N[..., 1]).sum(1)
+    c = (w * N[..., 1] ** 2).sum(1)
+    det = a * c - b * b
+    cross = np.abs(N[:, :, None, 0] * N[:, None, :, 1] - N[:, :, None, 1] * N[:, None, :, 0]).reshape(C, -1).max(1)
+    ok = (present.sum(1) >= 2) & (cross >= np.sin(np.radians(10))) & (det > 0)
+    det = np.where(ok, det, 1.0)
+    bx, by = (w * N[..., 0] * d).sum(1), (w * N[..., 1] * d).sum(1)
+    xy = np.stack([(c * bx - b * by) / det, (a * by - b * bx) / det], axis=1)
+    sig = np.sqrt(np.maximum((a + c) / det / 2, 0))
+    return xy, sig, ok

@@ -1,0 +1,134 @@
+"""Sub-pixel edge lines and corners against analytically known truth.
+
+The test images are rendered here independently of the product's renderer: each pixel is
+the fraction of its 16x16 sub-samples that fall inside a polygon defined in *undistorted
+normalised* coordinates, each sub-sample being undistorted with OpenCV. The edges are
+therefore exactly straight in the undistorted image and curved in the raw one.
+"""
+
+import cv2
+import numpy as np
+import pytest
+
+from vesselmotion.vision.camera import CameraModel
+from vesselmotion.vision.edges import EdgeSearch, intersect_line_sets, intersect_lines, measure_edges
+
+SS = 16
+
+
+def _render_polygon(camera: CameraModel, poly_norm: np.ndarray, fg=200.0, bg=50.0) -> np.ndarray:
+    """Area-coverage render of a convex polygon (either orientation), normalised coordinates (N, 2)."""
+    w, h = camera.image_size_wh
+    s = (np.arange(SS) + 0.5) / SS - 0.5
+    xs = (np.arange(w)[:, None] + s[None, :]).reshape(-1)
+    ys = (np.arange(h)[:, None] + s[None, :]).reshape(-1)
+    X, Y = np.meshgrid(xs, ys)
+    n = camera.normalized_from_pixels(np.column_stack([X.ravel(), Y.ravel()]))
+    inside = np.ones(len(n), dtype=bool)
+    m = len(poly_norm)
+    x, y = poly_norm[:, 0], poly_norm[:, 1]
+    orient = np.sign(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    for i in range(m):
+        a, b = poly_norm[i], poly_norm[(i + 1) % m]
+        e = b - a
+        inside &= orient * (e[0] * (n[:, 1] - a[1]) - e[1] * (n[:, 0] - a[0])) >= 0
+    cov = inside.reshape(h, SS, w, SS).mean(axis=(1, 3))
+    return bg + (fg - bg) * cov
+
+
+def _camera(dist):
+    return CameraModel([[400.0, 0, 79.5], [0, 400.0, 59.5], [0, 0, 1]], dist, (160, 120))
+
+
+def _segment_cam(a_norm, b_norm, z=2.0):
+    return np.array([[a_norm[0] * z, a_norm[1] * z, z], [b_norm[0] * z, b_norm[1] * z, z]])
+
+
+@pytest.mark.parametrize("dist", [[0, 0, 0, 0, 0], [-0.25, 0.1, 0.001, -0.001, 0]])
+def test_polygon_edges_recovered_to_hundredths_of_a_pixel(dist):
+    cam = _camera(dist)
+    # A quadrilateral, counter-clockwise in image axes (y down), edges 40-70 px long.
+    poly = np.array([[-0.12, -0.08], [-0.09, 0.09], [0.11, 0.07], [0.10, -0.10]])
+    # Optics always blur a little (sigma 0.7 px as on the synthetic clips); a perfectly sharp
+    # edge gives a 1-px ramp, on which the log-parabola peak is biased by ~0.02 px.
+    img = cv2.GaussianBlur(_render_polygon(cam, poly).astype(np.float32), (0, 0), 0.7)
+    ends = np.array([_segment_cam(poly[i], poly[(i + 1) % 4]) for i in range(4)])
+    # Predict the edges 1.5 px off, as a tracker's prediction would be.
+    lines = measure_edges(img, cam, ends + [0.003, -0.002, 0.0], EdgeSearch(radius_px=4.0), None)
+    K = cam.camera_matrix
+    for i, ln in enumerate(lines):
+        assert ln is not None
+        for p in (poly[i], poly[(i + 1) % 4]):
+            xy = p * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+            assert abs(xy @ ln.normal - ln.offset) < 0.015
+    corners = [intersect_lines([lines[i - 1], lines[i]]) for i in range(4)]
+    for i, (xy, sigma) in enumerate(corners):
+        truth = poly[i] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+        assert np.linalg.norm(xy - truth) < 0.03
+        assert 0 < sigma < 0.05
+
+
+def test_noise_gives_honest_sigma():
+    cam = _camera([0, 0, 0, 0, 0])
+    poly = np.array([[-0.12, -0.08], [-0.09, 0.09], [0.11, 0.07], [0.10, -0.10]])
+    clean = cv2.GaussianBlur(_render_polygon(cam, poly), (0, 0), 0.7)
+    rng = np.random.default_rng(3)
+    K = cam.camera_matrix
+    ends = np.array([_segment_cam(poly[i], poly[(i + 1) % 4]) for i in range(4)])
+    errs, sigmas = [], []
+    for _ in range(30):
+        img = (clean + rng.normal(0, 3.0, clean.shape)).astype(np.float32)
+        lines = measure_edges(img, cam, ends, EdgeSearch(radius_px=3.0), None)
+        xy, sigma = intersect_lines([lines[3], lines[0]])
+        errs.append(xy - (poly[0] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]))
+        sigmas.append(sigma)
+    rms = float(np.sqrt(np.mean(np.sum(np.square(errs), axis=1) / 2)))
+    # The reported sigma must be the right order of magnitude (within a factor of 2.5).
+    assert 0.4 < np.mean(sigmas) / rms < 2.5
+
+
+def test_polarity_rejects_the_wrong_edge():
+    # Two parallel edges 3 px apart of opposite sign: the expected polarity picks the right one.
+    cam = _camera([0, 0, 0, 0, 0])
+    img = np.full((120, 160), 50.0, np.float32)
+    img[:, 80:] = 200.0
+    img[:, 83:] = 20.0
+    z = 2.0
+    x = (80 - 0.5 - 79.5) / 400.0
+    ends = np.array([[[x * z, -0.1 * z, z], [x * z, 0.1 * z, z]]])
+    down = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0), [-1.0])
+    up = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0), [+1.0])
+    # Edge positions in x: 79.5 (rising) and 82.5 (falling). Normals may point either way.
+    for ln in (down[0], up[0]):
+        assert abs(abs(ln.normal[0]) - 1) < 1e-6
+    pos = {s: abs(ln.offset / ln.normal[0]) for s, ln in (("down", down[0]), ("up", up[0]))}
+    assert sorted(pos.values()) == pytest.approx([79.5, 82.5], abs=0.05)
+    assert pos["down"] != pytest.approx(pos["up"], abs=1.0)
+
+
+def test_empty_and_degenerate_inputs():
+    cam = _camera([0, 0, 0, 0, 0])
+    img = np.zeros((120, 160), np.float32)
+    assert measure_edges(img, cam, np.empty((0, 2, 3)), EdgeSearch(), None) == []
+    # A flat image has no edge: no line.
+    ends = np.array([_segment_cam([-0.1, 0], [0.1, 0])])
+    assert measure_edges(img, cam, ends, EdgeSearch(), None) == [None]
+    assert intersect_lines([]) is None
+
+
+def test_vectorised_intersection_matches_scalar():
+    rng = np.random.default_rng(0)
+    ang = rng.uniform(0, np.pi, 6)
+    normal = np.column_stack([np.cos(ang), np.sin(ang)])
+    offset = rng.uniform(-50, 50, 6)
+    sigma = rng.uniform(0.01, 0.1, 6)
+    sets = np.array([[0, 1, -1], [2, 3, 4], [5, -1, -1]])
+    xy, sig, ok = intersect_line_sets(normal, offset, sigma, sets)
+    from vesselmotion.vision.edges import EdgeLine
+
+    L = [EdgeLine(normal[i], offset[i], sigma[i], 10, 1.0, 1.0) for i in range(6)]
+    for c, s in enumerate(sets):
+        ref = intersect_lines([L[i] for i in s if i >= 0])
+        assert ok[c] == (ref is not None)
+        if ref is not None:
+            assert np.allclose(xy[c], ref[0]) and sig[c] == pytest.approx(ref[1])
