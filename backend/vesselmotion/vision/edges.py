@@ -52,7 +52,7 @@ class EdgeSearch:
 
     radius_px: float = 4.0
     spacing_px: float = 1.0
-    trim_px: float = 3.5
+    trim_px: float = 2.5
     min_points: int = 6
 
 
