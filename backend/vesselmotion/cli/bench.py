@@ -1,0 +1,73 @@
+"""``vesselmotion bench ...``: benchmarks that print figures (speed and accuracy targets live
+here, not in timed tests)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from ..bench.accuracy import ClipFiles, decode_rate, format_table, run_solver
+from ..vision.pose import DEFAULT_SOLVER, SolverConfig
+from . import main
+
+
+@main.group()
+def bench() -> None:
+    """Benchmarks that print tables of measured figures."""
+
+
+def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], seed: int, quiet: bool) -> ClipFiles:
+    from ..synth.presets import default_scene
+    from ..synth.render import RenderOptions
+    from ..synth.writer import render_clip
+
+    clip = ClipFiles(folder)
+    stamp = folder / "bench-params.json"
+    params = {"duration_s": duration_s, "resolution": list(resolution), "seed": seed}
+    if clip.complete() and stamp.exists() and json.loads(stamp.read_text()) == params:
+        return clip
+
+    def progress(done: int, total: int) -> None:
+        if not quiet and sys.stderr.isatty():
+            sys.stderr.write(f"\rrendering {done}/{total}   ")
+
+    render_clip(default_scene(resolution), folder, duration_s=duration_s, fps=25.0,
+                options=RenderOptions(seed=seed), progress=progress)
+    if not quiet and sys.stderr.isatty():
+        sys.stderr.write("\n")
+    stamp.write_text(json.dumps(params))
+    return clip
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError as err:
+        raise click.BadParameter(f"{text!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from err
+    return w, h
+
+
+@bench.command()
+@click.option("--duration", "duration_s", type=float, default=20.0, show_default=True, help="Clip length, s (25 fps).")
+@click.option("--resolution", default="1920x1080", show_default=True, help="WIDTHxHEIGHT.")
+@click.option("--seed", type=int, default=1, show_default=True, help="Seeds the motions, noise and seed clicks.")
+@click.option("--workdir", type=click.Path(file_okay=False), default="data/bench/accuracy", show_default=True,
+              help="Where the clip is rendered (re-used when its parameters match).")
+@click.option("--solvers", default=f"{DEFAULT_SOLVER},posit", show_default=True,
+              help="Comma-separated solvers to compare (the first is the default's row).")
+@click.option("--quiet", is_flag=True)
+def accuracy(duration_s, resolution, seed, workdir, solvers, quiet):
+    """RMSE against ground truth per DOF and the process rate, on the study-like clip."""
+    wh = _resolution(resolution)
+    clip = _render_clip(Path(workdir) / f"clip-{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}", duration_s, wh, seed, quiet)
+    runs = []
+    for name in [s.strip() for s in solvers.split(",") if s.strip()]:
+        cfg = SolverConfig(method=name, refine=name != "posit")
+        label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
+        runs.append(run_solver(clip, label, cfg))
+    title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264, {duration_s:g} s at 25 fps, two 80 mm cubes + bridge, "
+             f"seeded; RMSE vs truth at model scale")
+    click.echo(format_table(runs, decode_rate(clip.video), title))

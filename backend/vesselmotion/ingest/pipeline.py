@@ -1,0 +1,192 @@
+"""The measuring pipeline: frames -> tracked poses -> the vessel's six motions.
+
+This strings the pure layers together and is what both the CLI and the workers run:
+``measure_frames`` turns a stream of frames into per-frame pose records (lazily, so a long
+recording or a live stream never has to fit in memory), and ``series_from_records`` turns
+records into a :class:`MotionSeries` relative to the chosen reference.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import TrackingError
+from ..formats.seed import Seed
+from ..motion.poses import Reference, motions_from_poses
+from ..motion.series import MotionSeries
+from ..targets import Vessel
+from ..vision.camera import CameraModel
+from ..vision.tracker import TrackerConfig, VesselTracker
+
+__all__ = ["FrameRecord", "measure_frames", "measure_source", "series_from_records", "prefetched", "STATUS_BEFORE_SEED"]
+
+#: Status of frames that precede the seed frame: tracking starts at the seed.
+STATUS_BEFORE_SEED = "before_seed"
+
+
+@dataclass(frozen=True)
+class FrameRecord:
+    """The measurement of one frame.
+
+    Attributes
+    ----------
+    index : int
+        Frame index in the source.
+    t_s : float
+        Time, seconds.
+    status : str
+        "ok", "lost", "decode_error", "before_seed", ...
+    T_cam_from_vessel : ndarray (4, 4) or None
+    rms_px : float
+        Reprojection RMS (NaN without a pose).
+    n_points : int
+        Points the pose used.
+    target_rms_px : dict of str -> float
+        Per-target reprojection RMS (health of each target).
+    """
+
+    index: int
+    t_s: float
+    status: str
+    T_cam_from_vessel: np.ndarray | None
+    rms_px: float
+    n_points: int
+    target_rms_px: dict = field(default_factory=dict)
+
+
+def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed,
+                   config: TrackerConfig | None = None) -> Iterator[FrameRecord]:
+    """Track the vessel through ``frames`` (objects with index, t_s, image, status).
+
+    The tracker starts at ``seed.frame``; earlier frames are reported ``before_seed``.
+
+    Raises
+    ------
+    TrackingError
+        The seed frame is missing, undecodable, or its targets cannot be measured.
+    """
+    tracker = VesselTracker(camera, vessel, config)
+    started = False
+    for fr in frames:
+        if fr.index < seed.frame:
+            yield FrameRecord(fr.index, fr.t_s, STATUS_BEFORE_SEED, None, float("nan"), 0)
+            continue
+        if not started:
+            if fr.index != seed.frame or fr.image is None:
+                raise TrackingError(
+                    f"the seed is for frame {seed.frame} but that frame is "
+                    f"{'undecodable' if fr.index == seed.frame else 'not in the selected range'}"
+                )
+            _check_size(fr.image, camera)
+            m = tracker.initialise(fr.image, seed.targets)
+            started = True
+        elif fr.image is None:
+            tracker.skip()
+            yield FrameRecord(fr.index, fr.t_s, fr.status, None, float("nan"), 0)
+            continue
+        else:
+            m = tracker.track(fr.image)
+        yield FrameRecord(fr.index, fr.t_s, m.status, m.T_cam_from_vessel, m.rms_px, m.n_points, m.target_rms_px)
+    if not started:
+        raise TrackingError(f"the source ended before the seed frame {seed.frame}")
+
+
+def measure_source(source: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed,
+                   config: TrackerConfig | None = None,
+                   on_record: Callable[[FrameRecord, int], None] | None = None) -> list[FrameRecord]:
+    """Measure a whole frame source, decoding in a background thread.
+
+    ``on_record(record, n_done)`` is called after each frame (progress reporting).
+    """
+    records: list[FrameRecord] = []
+    for rec in measure_frames(prefetched(source), camera, vessel, seed, config):
+        records.append(rec)
+        if on_record is not None:
+            on_record(rec, len(records))
+    return records
+
+
+def _check_size(image: np.ndarray, camera: CameraModel) -> None:
+    h, w = image.shape[:2]
+    if (w, h) != camera.image_size_wh:
+        raise TrackingError(
+            f"frames are {w}x{h} but the camera was calibrated for "
+            f"{camera.image_size_wh[0]}x{camera.image_size_wh[1]}: use the calibration of this camera and resolution"
+        )
+
+
+def series_from_records(records: list[FrameRecord], reference: Reference | None = None,
+                        meta: dict | None = None) -> MotionSeries:
+    """Six motions of the CoG relative to ``reference`` (default: the first measured frame)."""
+    n = len(records)
+    T = np.full((n, 4, 4), np.nan)
+    for i, r in enumerate(records):
+        if r.T_cam_from_vessel is not None and r.status == "ok":
+            T[i] = r.T_cam_from_vessel
+    t = np.array([r.t_s for r in records], dtype=float)
+    if n and np.isfinite(T[:, 0, 0]).any():
+        motions = motions_from_poses(T, reference or Reference("first"), t_s=t)
+    else:
+        motions = np.full((n, 6), np.nan)
+    return MotionSeries(
+        t_s=t,
+        frame=np.array([r.index for r in records], dtype=np.int64),
+        motions=motions,
+        rms_px=np.array([r.rms_px if r.status == "ok" else np.nan for r in records], dtype=float),
+        n_points=np.array([r.n_points if r.status == "ok" else 0 for r in records], dtype=np.int64),
+        status=tuple(r.status for r in records),
+        meta=dict(meta or {}),
+    )
+
+
+def prefetched(iterable: Iterable, maxsize: int = 16,
+               on_item: Callable[[object], None] | None = None) -> Iterator:
+    """Iterate ``iterable`` in a background thread through a bounded queue.
+
+    Decoding (which releases the GIL inside FFmpeg) then overlaps with measuring. An
+    exception in the producer is re-raised in the consumer. ``on_item`` is called in the
+    producer thread for each item (e.g. to count decoded frames).
+    """
+    q: queue.Queue = queue.Queue(maxsize=maxsize)
+    done = object()
+    stop = threading.Event()
+
+    def produce() -> None:
+        try:
+            for item in iterable:
+                if stop.is_set():
+                    return
+                if on_item is not None:
+                    on_item(item)
+                q.put(item)
+            q.put(done)
+        except BaseException as err:  # handed over to the consumer
+            q.put(_Failure(err))
+
+    th = threading.Thread(target=produce, name="vm-prefetch", daemon=True)
+    th.start()
+    try:
+        while True:
+            item = q.get()
+            if item is done:
+                return
+            if isinstance(item, _Failure):
+                raise item.error
+            yield item
+    finally:
+        stop.set()
+        while th.is_alive():
+            try:
+                q.get_nowait()
+            except queue.Empty:
+                th.join(0.05)
+
+
+@dataclass(frozen=True)
+class _Failure:
+    error: BaseException

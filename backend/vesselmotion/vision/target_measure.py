@@ -1,0 +1,201 @@
+"""Re-finding one target's points near their predicted positions.
+
+- :class:`CuboidMeasurer`: the visible edges of a cuboid are measured to sub-pixel
+  (:mod:`.edges`) and each visible corner is the intersection of its edges' lines.
+- :class:`KltMeasurer`: the points of a ``points`` (or marker) target are followed with
+  pyramidal Lucas-Kanade against a template taken in the seed frame, started from their
+  predicted positions. Matching against the seed frame rather than the previous frame keeps
+  the points from drifting over a long recording.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..targets import Target
+from .camera import CameraModel
+from .cuboid import cuboid_view
+from .edges import EdgeSearch, intersect_line_sets, measure_edges
+
+__all__ = ["PointObs", "CuboidMeasurer", "KltMeasurer", "measure_cuboids"]
+
+#: Floor on a corner's standard deviation: below it the line-fit statistics are optimistic
+#: (compression and blur make errors along an edge correlated).
+MIN_CORNER_SIGMA_PX = 0.02
+
+
+@dataclass(frozen=True)
+class PointObs:
+    """One measured target point.
+
+    Attributes
+    ----------
+    target, name : str
+        Which point of which target.
+    xyz_m : ndarray (3,)
+        The point in vessel axes, metres.
+    xy_px : ndarray (2,)
+        Where it was measured, raw pixels.
+    sigma_px : float
+        Its standard deviation, pixels.
+    """
+
+    target: str
+    name: str
+    xyz_m: np.ndarray
+    xy_px: np.ndarray
+    sigma_px: float
+
+
+def _pose_parts(T):
+    T = np.asarray(T, dtype=float)
+    return T[:3, :3], T[:3, 3]
+
+
+class CuboidMeasurer:
+    """Sub-pixel corners of one cuboid target from its visible edges."""
+
+    def __init__(self, target: Target, camera: CameraModel) -> None:
+        self.target = target
+        self.camera = camera
+        self._polarity: dict[tuple[str, str], float] = {}
+
+    def reset_polarity(self) -> None:
+        """Forget which way each edge's intensity steps (re-learned at the next measure)."""
+        self._polarity.clear()
+
+    def plan(self, T_cam_from_vessel):
+        """The visible edges under a pose: (view, edge end points in camera axes (E, 2, 3),
+        expected polarity (E,))."""
+        R, t = _pose_parts(T_cam_from_vessel)
+        view = cuboid_view(self.target, R, t)
+        P = self.target.points_m
+        ends = np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in view.edges]).reshape(-1, 2, 3)
+        pol = np.array([self._polarity.get(e, 0.0) for e in view.edges])
+        return view, ends, pol
+
+    def corners(self, view, lines) -> list[PointObs]:
+        """Corners from the measured lines of :meth:`plan`'s edges (learns polarities)."""
+        for e, ln in zip(view.edges, lines):
+            if ln is not None and e not in self._polarity:
+                self._polarity[e] = ln.polarity
+        if not view.corners:
+            return []
+        nan = np.full(2, np.nan)
+        normal = np.array([ln.normal if ln is not None else nan for ln in lines]).reshape(-1, 2)
+        offset = np.array([ln.offset if ln is not None else np.nan for ln in lines])
+        sigma = np.array([ln.sigma_px if ln is not None else np.nan for ln in lines])
+        sets = np.full((len(view.corners), 3), -1)
+        for i, corner in enumerate(view.corners):
+            e = view.corner_edges[corner]
+            sets[i, :len(e)] = e
+        xy_und, sig, ok = intersect_line_sets(normal, offset, sigma, sets)
+        if not ok.any():
+            return []
+        raw = _distort(self.camera, xy_und[ok])
+        P = self.target.points_m
+        names = [c for c, k in zip(view.corners, ok) if k]
+        sig = np.maximum(sig[ok], MIN_CORNER_SIGMA_PX)
+        return [PointObs(self.target.name, n, P[n], raw[i], float(sig[i])) for i, n in enumerate(names)]
+
+    def measure(self, image: np.ndarray, T_cam_from_vessel, radius_px: float) -> list[PointObs]:
+        """Corners (raw pixels) found near the pose ``T_cam_from_vessel``."""
+        return measure_cuboids(image, [self], T_cam_from_vessel, radius_px)
+
+
+def measure_cuboids(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_from_vessel,
+                    radius_px: float) -> list[PointObs]:
+    """Corners of several cuboids of one vessel, all edges measured in one batch."""
+    if not measurers:
+        return []
+    plans = [m.plan(T_cam_from_vessel) for m in measurers]
+    ends = np.concatenate([p[1] for p in plans])
+    if ends.shape[0] == 0:
+        return []
+    pol = np.concatenate([p[2] for p in plans])
+    lines = measure_edges(image, measurers[0].camera, ends, EdgeSearch(radius_px=radius_px), pol)
+    out: list[PointObs] = []
+    i = 0
+    for m, (view, e, _) in zip(measurers, plans):
+        out.extend(m.corners(view, lines[i:i + len(e)]))
+        i += len(e)
+    return out
+
+
+def _distort(camera: CameraModel, xy_und: np.ndarray) -> np.ndarray:
+    """Undistorted pixels (N, 2) back to raw pixels."""
+    K = camera.camera_matrix
+    xn = (xy_und - [K[0, 2], K[1, 2]]) / [K[0, 0], K[1, 1]]
+    return camera.project(np.column_stack([xn, np.ones(len(xn))]))
+
+
+@dataclass(frozen=True)
+class KltConfig:
+    """Lucas-Kanade settings: window (px), pyramid levels, accepted photometric error
+    (mean absolute grey-level difference), and the sigma given to its points (px)."""
+
+    window_px: int = 21
+    levels: int = 2
+    max_error: float = 25.0
+    margin_px: int = 80
+    sigma_px: float = 0.3
+
+
+class KltMeasurer:
+    """Template Lucas-Kanade tracking of a ``points`` target's seeded points."""
+
+    def __init__(self, target: Target, camera: CameraModel, config: KltConfig | None = None) -> None:
+        self.target = target
+        self.camera = camera
+        self.config = config or KltConfig()
+        self._names: list[str] = []
+        self._tmpl: np.ndarray | None = None
+        self._box: tuple[int, int, int, int] | None = None
+        self._p0: np.ndarray | None = None
+
+    def set_template(self, image: np.ndarray, T_cam_from_vessel, seeded: dict) -> None:
+        """Take the template from ``image``, at the points' projections under the pose.
+
+        Only points named in ``seeded`` (those an operator saw) are tracked.
+        """
+        self._names = [n for n in self.target.point_names if n in seeded]
+        if not self._names:
+            self._tmpl = None
+            return
+        R, t = _pose_parts(T_cam_from_vessel)
+        p0 = self.camera.project_pose(self.target.points_array(self._names), R, t)
+        h, w = image.shape[:2]
+        m = self.config.margin_px
+        x0, y0 = (np.floor(p0.min(axis=0)) - m).astype(int)
+        x1, y1 = (np.ceil(p0.max(axis=0)) + m).astype(int)
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+        self._box = (x0, y0, x1, y1)
+        self._tmpl = np.ascontiguousarray(image[y0:y1, x0:x1])
+        self._p0 = (p0 - [x0, y0]).astype(np.float32)
+
+    def measure(self, image: np.ndarray, T_cam_from_vessel) -> list[PointObs]:
+        """Points found near their projections under ``T_cam_from_vessel``."""
+        if self._tmpl is None:
+            return []
+        R, t = _pose_parts(T_cam_from_vessel)
+        x0, y0, x1, y1 = self._box
+        pred = self.camera.project_pose(self.target.points_array(self._names), R, t) - [x0, y0]
+        cur = np.ascontiguousarray(image[y0:y1, x0:x1])
+        c = self.config
+        p1, status, err = cv2.calcOpticalFlowPyrLK(
+            self._tmpl, cur, self._p0.reshape(-1, 1, 2), pred.astype(np.float32).reshape(-1, 1, 2),
+            winSize=(c.window_px, c.window_px), maxLevel=c.levels,
+            criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.005),
+            flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+        )
+        p1 = p1.reshape(-1, 2)
+        ok = (status.reshape(-1) == 1) & (err.reshape(-1) < c.max_error)
+        ok &= np.linalg.norm(p1 - pred, axis=1) < 0.5 * c.margin_px
+        P = self.target.points_m
+        return [
+            PointObs(self.target.name, n, P[n], p1[i] + [x0, y0], c.sigma_px)
+            for i, n in enumerate(self._names) if ok[i]
+        ]

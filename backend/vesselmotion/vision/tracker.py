@@ -1,0 +1,271 @@
+"""Seeded tracking of a vessel's rigid targets, frame after frame.
+
+Per frame: predict the vessel's pose from the motion so far; re-find every target point
+near its predicted position with a local sub-pixel search (edge line fits for cuboid
+corners, template KLT for ``points`` targets); solve all targets jointly as one rigid
+body (weighted by each point's uncertainty); drop points whose reprojection error is far
+above the rest and re-solve; then judge the result. A frame whose solve fails the checks
+(too few points, reprojection RMS too high, an implausible jump) is reported ``lost`` with
+no pose: a marked gap is better than a wrong measurement. Tracking recovers from the last
+good pose with a wider search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import PoseError, TrackingError
+from ..motion.rotations import rotation_angle
+from ..targets import Vessel
+from .camera import CameraModel
+from .joint import refine_pose_weighted
+from .pose import SolverConfig, solve_pose
+from .target_measure import CuboidMeasurer, KltMeasurer, PointObs, measure_cuboids
+
+__all__ = ["TrackerConfig", "FrameMeasurement", "VesselTracker"]
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Tracking parameters.
+
+    Attributes
+    ----------
+    solver : SolverConfig
+        The pose solver applied to the measured points each frame.
+    search_radius_px : float
+        Edge search half-width around the predicted edges in normal tracking.
+    acquire_radius_px : float
+        Edge search half-width when (re-)acquiring from a seed or after a loss.
+    max_rms_px : float
+        Frames whose reprojection RMS exceeds this are ``lost``.
+    max_rms_unrefined_px : float
+        The same limit for a solver without least-squares refinement (``posit`` as in the
+        study minimises an object-space error: on the same points its image RMS is several
+        times SQPnP+LM's, e.g. 0.9 px against 0.15 px).
+    min_points : int
+        Fewest points for a pose (a pose needs 4; more protects against a wrong one).
+    max_step_m, max_step_deg : float
+        Largest plausible change of the vessel's pose between consecutive frames.
+    outlier_px : float
+        Points whose residual exceeds ``max(outlier_px, 4 * median residual)`` are dropped.
+    weighted : bool
+        Combine points by their uncertainty after the solver (not applied to ``posit``,
+        which reproduces the study as it was).
+    resample_px : float
+        When the solved pose moves the points by more than this from the prediction, the
+        edges are measured a second time around the solved pose.
+    """
+
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    search_radius_px: float = 4.0
+    acquire_radius_px: float = 7.0
+    max_rms_px: float = 1.0
+    max_rms_unrefined_px: float = 3.0
+    min_points: int = 6
+    max_step_m: float = 0.05
+    max_step_deg: float = 3.0
+    outlier_px: float = 1.0
+    weighted: bool = True
+    resample_px: float = 0.3
+
+
+@dataclass(frozen=True)
+class FrameMeasurement:
+    """One frame's result.
+
+    Attributes
+    ----------
+    status : str
+        "ok" or why there is no pose ("lost", "decode_error", ...).
+    T_cam_from_vessel : ndarray (4, 4) or None
+    rms_px : float
+        Reprojection RMS of the points used (NaN without a pose).
+    points : tuple of PointObs
+        The points used by the pose (after outlier rejection).
+    target_rms_px : dict of str -> float
+        Reprojection RMS per target: a target that came loose stands out here.
+    """
+
+    status: str
+    T_cam_from_vessel: np.ndarray | None
+    rms_px: float
+    points: tuple[PointObs, ...] = ()
+    target_rms_px: dict = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        return len(self.points)
+
+
+def _T(R, t) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
+class VesselTracker:
+    """Stateful tracker of one vessel seen by one camera.
+
+    Use :meth:`initialise` on the seed's frame, then :meth:`track` on each following frame
+    (or :meth:`skip` for a frame that could not be decoded).
+    """
+
+    def __init__(self, camera: CameraModel, vessel: Vessel, config: TrackerConfig | None = None) -> None:
+        self.camera = camera
+        self.vessel = vessel
+        self.config = config or TrackerConfig()
+        self._cuboids = [CuboidMeasurer(t, camera) for t in vessel.targets if t.kind == "cuboid"]
+        self._klt = [KltMeasurer(t, camera) for t in vessel.targets if t.kind in ("points", "aruco")]
+        self._last: np.ndarray | None = None
+        self._prev: np.ndarray | None = None
+        self._lost_run = 0
+
+    # ------------------------------------------------------------------ public
+    def initialise(self, image: np.ndarray, seed_targets: dict) -> FrameMeasurement:
+        """Start from an operator's seed: ``{target: {point: (x_px, y_px)}}`` (raw pixels)."""
+        obj, img = [], []
+        for tname, pts in seed_targets.items():
+            target = self.vessel.target(tname)
+            for pname, xy in pts.items():
+                if pname not in target.points_m:
+                    raise TrackingError(f"seed names point {pname!r} that target {tname!r} does not have")
+                obj.append(target.points_m[pname])
+                img.append(np.asarray(xy, dtype=float))
+        if len(obj) < 4:
+            raise TrackingError(f"the seed gives {len(obj)} points; a pose needs at least 4 non-coplanar points")
+        try:
+            est = solve_pose(np.array(obj), np.array(img), self.camera, SolverConfig(method="sqpnp", refine=True))
+        except PoseError as err:
+            raise TrackingError(f"no pose from the seed points: {err}") from err
+        T = _T(est.R, est.t)
+        for m in self._cuboids:
+            m.reset_polarity()
+        for radius in (self.config.acquire_radius_px, self.config.search_radius_px, 2.0):
+            result = self._measure_and_solve(image, T, radius)
+            if result.T_cam_from_vessel is None:
+                raise TrackingError(f"could not find the seeded targets in the seed frame ({result.status})")
+            T = result.T_cam_from_vessel
+        for k in self._klt:
+            k.set_template(image, T, seed_targets.get(k.target.name, {}))
+        if self._klt:
+            result = self._measure_and_solve(image, T, 2.0)
+        result = self._judge(result, T, T)
+        if result.status != "ok":
+            raise TrackingError(
+                f"the seed frame could not be measured well enough (rms {result.rms_px:.2f} px, "
+                f"{result.n_points} points): check the seed and the camera calibration"
+            )
+        self._last, self._prev, self._lost_run = result.T_cam_from_vessel, None, 0
+        return result
+
+    def track(self, image: np.ndarray) -> FrameMeasurement:
+        """Measure the next frame."""
+        if self._last is None:
+            raise TrackingError("the tracker has not been initialised from a seed")
+        pred = self._predict()
+        radius = self.config.search_radius_px if self._lost_run == 0 else self.config.acquire_radius_px
+        result = self._measure_and_solve(image, pred, radius)
+        if result.T_cam_from_vessel is not None and self._shift_px(result, pred) > self.config.resample_px:
+            # The edges were sampled where the prediction put them; when the pose moved
+            # noticeably, sample again where they really are.
+            result = self._measure_and_solve(image, result.T_cam_from_vessel, 2.0)
+        result = self._judge(result, pred, self._last)
+        if result.status == "ok":
+            self._prev = self._last if self._lost_run == 0 else None
+            self._last = result.T_cam_from_vessel
+            self._lost_run = 0
+        else:
+            self._prev = None
+            self._lost_run += 1
+        return result
+
+    def skip(self) -> None:
+        """A frame without an image: the next prediction must not assume continuity."""
+        self._prev = None
+        self._lost_run += 1
+
+    # ----------------------------------------------------------------- private
+    def _predict(self) -> np.ndarray:
+        if self._prev is None:
+            return self._last
+        # Constant velocity in the camera frame: T_next = T_last @ inv(T_prev) @ T_last.
+        step = self._last @ np.linalg.inv(self._prev)
+        return step @ self._last
+
+    def _shift_px(self, result: FrameMeasurement, T_pred) -> float:
+        """Largest image displacement of the measured points between T_pred and the result."""
+        X = np.array([o.xyz_m for o in result.points])
+        T = result.T_cam_from_vessel
+        a = self.camera.project_pose(X, T_pred[:3, :3], T_pred[:3, 3])
+        b = self.camera.project_pose(X, T[:3, :3], T[:3, 3])
+        return float(np.max(np.linalg.norm(a - b, axis=1)))
+
+    def _measure(self, image, T, radius) -> list[PointObs]:
+        obs = measure_cuboids(image, self._cuboids, T, radius)
+        for k in self._klt:
+            obs.extend(k.measure(image, T))
+        return obs
+
+    def _measure_and_solve(self, image, T_pred, radius) -> FrameMeasurement:
+        obs = self._measure(image, T_pred, radius)
+        if len(obs) < max(self.config.min_points, 4):
+            return FrameMeasurement("lost", None, float("nan"), tuple(obs))
+        for _ in range(2):
+            pose = self._solve(obs, T_pred)
+            if pose is None:
+                return FrameMeasurement("lost", None, float("nan"), tuple(obs))
+            R, t, res = pose
+            floor = self.config.outlier_px * (1 if self.config.solver.refine else 3)
+            limit = max(floor, 4 * float(np.median(res)))
+            keep = res <= limit
+            if keep.all() or keep.sum() < self.config.min_points:
+                break
+            obs = [o for o, k in zip(obs, keep) if k]
+        T = _T(R, t)
+        return FrameMeasurement("ok", T, float(np.sqrt(np.mean(res**2))), tuple(obs), _per_target_rms(obs, res))
+
+    def _solve(self, obs, T_pred):
+        X = np.array([o.xyz_m for o in obs])
+        uv = np.array([o.xy_px for o in obs])
+        cfg = self.config.solver
+        try:
+            est = solve_pose(X, uv, self.camera, cfg, guess=(T_pred[:3, :3], T_pred[:3, 3]))
+        except PoseError:
+            return None
+        R, t, res = est.R, est.t, np.asarray(est.residuals_px, dtype=float)
+        if self.config.weighted and cfg.method != "posit":
+            sig = np.array([o.sigma_px for o in obs])
+            wp = refine_pose_weighted(X, uv, sig, self.camera, R, t)
+            R, t, res = wp.R, wp.t, wp.residuals_px
+        return R, t, res
+
+    def _judge(self, result: FrameMeasurement, T_pred, T_last) -> FrameMeasurement:
+        if result.T_cam_from_vessel is None:
+            return result
+        cfg = self.config
+        reason = None
+        if result.n_points < cfg.min_points:
+            reason = "lost"
+        elif not result.rms_px <= (cfg.max_rms_px if cfg.solver.refine else cfg.max_rms_unrefined_px):
+            reason = "lost"
+        else:
+            T = result.T_cam_from_vessel
+            step_m = float(np.linalg.norm(T[:3, 3] - T_last[:3, 3]))
+            step_deg = float(np.degrees(rotation_angle(T_last[:3, :3], T[:3, :3])))
+            budget = 1 + self._lost_run
+            if step_m > cfg.max_step_m * budget or step_deg > cfg.max_step_deg * budget:
+                reason = "lost"
+        if reason is None:
+            return result
+        return FrameMeasurement(reason, None, result.rms_px, result.points, result.target_rms_px)
+
+
+def _per_target_rms(obs, res) -> dict:
+    out: dict[str, list[float]] = {}
+    for o, r in zip(obs, res):
+        out.setdefault(o.target, []).append(float(r))
+    return {k: float(np.sqrt(np.mean(np.square(v)))) for k, v in out.items()}

@@ -1,0 +1,68 @@
+"""``vesselmotion process`` end to end on a rendered clip, judged against its truth."""
+
+import numpy as np
+from click.testing import CliRunner
+
+from vesselmotion.analysis.accuracy import errors_against_truth
+from vesselmotion.cli import main
+from vesselmotion.formats.motions import read_motions
+
+
+def _run(args):
+    return CliRunner().invoke(main, args, catch_exceptions=False)
+
+
+def _common(clip):
+    return ["--camera", str(clip.camera), "--vessel", str(clip.vessel), "--seed", str(clip.seed)]
+
+
+def test_process_reaches_millimetres_against_truth(small_clip, tmp_path):
+    out = tmp_path / "motions.csv"
+    res = _run(["process", str(small_clip.video), *_common(small_clip), "--out", str(out), "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "50 frames" in res.output and "50 measured" in res.output
+    measured = read_motions(out)
+    truth = read_motions(small_clip.truth)
+    e = errors_against_truth(measured, truth)
+    assert e.n_compared == 50
+    # Half-HD clip: the cubes are 20 px wide, a quarter of the full-HD pixel count along
+    # their edges; the full-HD targets (1 mm, 0.1 deg) are shown by `vesselmotion bench
+    # accuracy`. Here three times them still separates a working engine from a broken one
+    # (a pixel-level corner finder, as in the study, gives ~10 mm).
+    for dof in ("surge", "sway", "heave"):
+        assert e.rmse[dof] < 3.0, e.rmse
+    for dof in ("roll", "pitch", "yaw"):
+        assert e.rmse[dof] < 0.3, e.rmse
+    # Motions are relative to the first frame: exactly zero there.
+    assert np.all(measured.motions[0] == 0)
+
+
+def test_process_posit_json_prototype(small_clip, tmp_path):
+    out = tmp_path / "motions.json"
+    res = _run(["process", str(small_clip.video), *_common(small_clip), "--out", str(out), "--quiet",
+                "--solver", "posit", "--format", "json", "--prototype", "--end", "0.5"])
+    assert res.exit_code == 0, res.output
+    series = read_motions(out)
+    assert len(series) in (12, 13)
+    assert "prototype" in str(series.meta.get("scale"))
+    truth = read_motions(small_clip.truth)
+    # Prototype (1:100 Froude): lengths x 100, times x 10.
+    assert series.t_s[1] == np.float64(truth.t_s[1] * 10)
+    amp_measured = np.nanmax(np.abs(series.motions[:, 1]))
+    amp_truth = np.nanmax(np.abs(truth.motions[:13, 1])) * 100
+    assert abs(amp_measured - amp_truth) < 0.02 * 100 + 0.1 * amp_truth
+
+
+def test_bad_inputs_fail_with_one_line(small_clip, tmp_path):
+    bad = tmp_path / "camera.json"
+    bad.write_text('{"image_size": [960, 540], "camera_matrix": [[1, 0], [0, 1]], "dist_coeffs": []}')
+    res = CliRunner().invoke(main, ["process", str(small_clip.video), "--camera", str(bad), "--vessel",
+                                    str(small_clip.vessel), "--seed", str(small_clip.seed), "--out",
+                                    str(tmp_path / "m.csv")])
+    assert res.exit_code == 2
+    assert "camera.json" in res.output and "camera_matrix" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+    res = CliRunner().invoke(main, ["process", str(tmp_path / "missing.mp4"), *_common(small_clip),
+                                    "--out", str(tmp_path / "m.csv")])
+    assert res.exit_code != 0 and "missing.mp4" in res.output
+    assert not (tmp_path / "m.csv").exists()

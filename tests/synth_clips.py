@@ -1,0 +1,25 @@
+"""Session-wide synthetic clips for the engine's end-to-end tests (rendered once per run).
+
+Registered as a pytest plugin by tests/conftest.py. The clips come from the product's
+renderer, whose own tests check it against analytic coverage; the engine's tests then judge
+the engine against the renderer's ground truth (truth.csv, truth_points.npz), never against
+the engine's own earlier output.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from vesselmotion.bench.accuracy import ClipFiles
+
+
+@pytest.fixture(scope="session")
+def small_clip(tmp_path_factory) -> ClipFiles:
+    """The study-like scene at 960x540, 2 s at 25 fps (50 frames), H.264."""
+    from vesselmotion.synth.presets import default_scene
+    from vesselmotion.synth.render import RenderOptions
+    from vesselmotion.synth.writer import render_clip
+
+    folder = tmp_path_factory.mktemp("small_clip")
+    render_clip(default_scene((960, 540)), folder, duration_s=2.0, fps=25.0, options=RenderOptions(seed=3))
+    return ClipFiles(folder)

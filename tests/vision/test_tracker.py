@@ -1,0 +1,100 @@
+"""Seeded tracking against the renderer's ground truth (points and poses)."""
+
+import numpy as np
+import pytest
+
+from vesselmotion.errors import TrackingError
+from vesselmotion.formats.camera import read_camera
+from vesselmotion.formats.seed import read_seed
+from vesselmotion.formats.vessel import read_vessel
+from vesselmotion.ingest.sources import open_source
+from vesselmotion.vision.pose import SolverConfig
+from vesselmotion.vision.tracker import TrackerConfig, VesselTracker
+
+
+def _load(clip):
+    return read_camera(clip.camera), read_vessel(clip.vessel), read_seed(clip.seed)
+
+
+def _frames(clip, n=None):
+    with open_source(clip.video) as src:
+        out = [f.image for f in src]
+    return out[:n] if n else out
+
+
+def test_seed_refined_to_subpixel_corners(small_clip):
+    cam, vessel, seed = _load(small_clip)
+    truth = np.load(small_clip.folder / "truth_points.npz")
+    key = {(t, p): i for i, (t, p) in enumerate(zip(truth["targets"], truth["points"]))}
+    img = _frames(small_clip, 1)[0]
+    m = VesselTracker(cam, vessel).initialise(img, seed.targets)
+    assert m.status == "ok"
+    cube_err = [np.linalg.norm(o.xy_px - truth["xy_px"][0, key[(o.target, o.name)]])
+                for o in m.points if o.target.startswith("cube")]
+    # The seed clicks are up to ~2 px off; the refined corners must be far better.
+    seed_err = [np.linalg.norm(np.asarray(xy) - truth["xy_px"][0, key[(t, p)]])
+                for t, pts in seed.targets.items() if t.startswith("cube") for p, xy in pts.items()]
+    assert len(cube_err) >= 12
+    assert np.median(cube_err) < 0.15 < np.median(seed_err)
+    # Every point reports an uncertainty.
+    assert all(0 < o.sigma_px < 1 for o in m.points)
+
+
+def test_tracked_poses_follow_truth(small_clip):
+    cam, vessel, seed = _load(small_clip)
+    truth = np.load(small_clip.folder / "truth_points.npz")
+    frames = _frames(small_clip)
+    tr = VesselTracker(cam, vessel)
+    results = [tr.initialise(frames[0], seed.targets)] + [tr.track(f) for f in frames[1:]]
+    assert all(r.status == "ok" for r in results)
+    T_true = truth["T_cam_from_vessel"]
+    t_err_mm = [1000 * np.linalg.norm(r.T_cam_from_vessel[:3, 3] - T_true[i][:3, 3]) for i, r in enumerate(results)]
+    assert np.sqrt(np.mean(np.square(t_err_mm))) < 5.0  # absolute pose at 3 m, half-HD
+    assert max(r.rms_px for r in results) < 0.6
+    # Per-target health is reported for every target of the vessel.
+    assert set(results[-1].target_rms_px) == {t.name for t in vessel.targets}
+
+
+def test_lost_frame_is_marked_and_tracking_recovers(small_clip):
+    cam, vessel, seed = _load(small_clip)
+    frames = _frames(small_clip, 12)
+    tr = VesselTracker(cam, vessel)
+    tr.initialise(frames[0], seed.targets)
+    for f in frames[1:5]:
+        assert tr.track(f).status == "ok"
+    # The camera sees nothing (a lens cap, a blinding flash): no edges, no pose.
+    blank = np.full_like(frames[5], 128)
+    for _ in range(3):
+        lost = tr.track(blank)
+        assert lost.status == "lost" and lost.T_cam_from_vessel is None
+    back = [tr.track(f) for f in frames[8:12]]
+    assert all(r.status == "ok" for r in back)
+
+
+def test_posit_solver_tracks_too(small_clip):
+    cam, vessel, seed = _load(small_clip)
+    frames = _frames(small_clip, 10)
+    tr = VesselTracker(cam, vessel, TrackerConfig(solver=SolverConfig(method="posit", refine=False)))
+    res = [tr.initialise(frames[0], seed.targets)] + [tr.track(f) for f in frames[1:]]
+    assert all(r.status == "ok" for r in res)
+
+
+@pytest.mark.parametrize(
+    "seed_targets, words",
+    [
+        ({}, "at least 4"),
+        ({"cube_fwd": {"+x+y+z": (10.0, 10.0), "-x-y-z": (20.0, 30.0)}}, "at least 4"),
+        ({"no_such_target": {"a": (1.0, 2.0)}}, "no target"),
+    ],
+)
+def test_bad_seed_is_refused(small_clip, seed_targets, words):
+    cam, vessel, _ = _load(small_clip)
+    img = _frames(small_clip, 1)[0]
+    with pytest.raises((TrackingError, KeyError), match=words):
+        VesselTracker(cam, vessel).initialise(img, seed_targets)
+
+
+def test_track_before_initialise_is_an_error(small_clip):
+    cam, vessel, _ = _load(small_clip)
+    with pytest.raises(TrackingError, match="not been initialised"):
+        VesselTracker(cam, vessel).track(np.zeros((540, 960), np.uint8))
