@@ -124,6 +124,10 @@ class Target:
         The cuboid's / marker's parameters (marker: ``size_m`` is [s, s, 0]).
     mesh : str or None
         Path or URL of an OBJ/PLY mesh in vessel axes.
+    faces : tuple of tuple of str, or None
+        Faces of a ``points`` target's surface as cycles of its point names (from its mesh,
+        when the mesh could be read): with them its edges can be measured to sub-pixel like a
+        cuboid's. None: no topology known (the points are followed by KLT).
     dictionary : str or None, marker_id : int or None
         ArUco dictionary name (e.g. "DICT_6X6_250") and marker id.
     """
@@ -137,6 +141,7 @@ class Target:
     mesh: str | None = None
     dictionary: str | None = None
     marker_id: int | None = None
+    faces: tuple[tuple[str, ...], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in TARGET_KINDS:
@@ -150,6 +155,14 @@ class Target:
         if not pts:
             raise ValueError(f"target {self.name!r} has no points")
         object.__setattr__(self, "points_m", pts)
+        if self.faces is not None:
+            faces = tuple(tuple(str(n) for n in f) for f in self.faces)
+            for f in faces:
+                unknown = [n for n in f if n not in pts]
+                if len(f) < 3 or unknown:
+                    raise ValueError(f"target {self.name!r}: face {f} must name >= 3 of its points"
+                                     + (f"; unknown {unknown}" if unknown else ""))
+            object.__setattr__(self, "faces", faces)
 
     @property
     def point_names(self) -> tuple[str, ...]:
@@ -162,11 +175,18 @@ class Target:
 
     @property
     def edges(self) -> tuple[tuple[str, str], ...]:
-        """Model edges as pairs of point names (cuboids: 12; aruco: 4; points: none)."""
+        """Model edges as pairs of point names (cuboids: 12; aruco: 4; points: from faces)."""
         if self.kind == "cuboid":
             return CUBOID_EDGES
         if self.kind == "aruco":
             return (("0", "1"), ("1", "2"), ("2", "3"), ("3", "0"))
+        if self.faces:
+            out: list[tuple[str, str]] = []
+            for f in self.faces:
+                for a, b in zip(f, f[1:] + f[:1]):
+                    if (a, b) not in out and (b, a) not in out:
+                        out.append((a, b))
+            return tuple(out)
         return ()
 
 

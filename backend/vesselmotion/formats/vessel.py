@@ -16,11 +16,15 @@ newer version survive a round trip). Unknown keys inside a target are ignored.
 
 from __future__ import annotations
 
+from dataclasses import replace
+from pathlib import Path
+
 import cv2
 import numpy as np
 
 from ..errors import FormatError
 from ..targets import CUBOID_CORNER_NAMES, Target, Vessel, aruco_corners, cuboid_corners
+from .mesh import faces_as_point_names, read_mesh
 from ._fields import (
     describe,
     expect_int,
@@ -45,13 +49,34 @@ _MIN_POINTS = 4
 def read_vessel(path) -> Vessel:
     """Read and validate vessel.json.
 
+    A ``points`` target's ``mesh`` given as a local path (relative to the vessel.json) that
+    exists is read, and its faces become the target's ``faces`` (so its edges can be
+    measured); a URL or a file not present here is kept as a reference only (the points are
+    then followed by KLT).
+
     Raises
     ------
     FormatError
-        Missing file, invalid JSON, or a malformed field (named, e.g. ``targets[1].size``).
+        Missing file, invalid JSON, or a malformed field (named, e.g. ``targets[1].size``),
+        or a named mesh that cannot be read.
     """
     d, source = load_json_file(path)
-    return vessel_from_dict(d, source)
+    vessel = vessel_from_dict(d, source)
+    base = Path(path).parent
+    targets = tuple(_with_mesh_faces(t, base, source, i) for i, t in enumerate(vessel.targets))
+    return replace(vessel, targets=targets)
+
+
+def _with_mesh_faces(t: Target, base: Path, source: str, index: int) -> Target:
+    if t.kind != "points" or not t.mesh or "://" in t.mesh or not (base / t.mesh).is_file():
+        return t
+    field = f"targets[{index}].mesh"
+    try:
+        V, faces = read_mesh(base / t.mesh)
+        named = faces_as_point_names(V, faces, t.points_m, source=t.mesh)
+    except FormatError as err:
+        raise FormatError(source, field, f"a readable mesh whose vertices are the target's points: {err}") from err
+    return replace(t, faces=named)
 
 
 def vessel_from_dict(d, source: str = "<vessel>") -> Vessel:

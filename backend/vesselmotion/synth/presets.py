@@ -77,7 +77,10 @@ def _bridge(deck_z_m: float) -> tuple[Target, Body]:
     names = tuple(f"stbd_{w}" for w in where) + tuple(f"port_{w}" for w in where)
     body = prism_body("bridge", profile, 1, (-0.15, 0.15), ((0.86, 0.86, 0.83),) * 3,
                       layer=1, target="bridge", point_names=names)
-    target = Target("bridge", "points", dict(zip(names, body.vertices_m)))
+    # The block's mesh goes with vessel.json (bridge.obj), as a ship's superstructure mesh
+    # would: with its faces the tracker measures the bridge's edges, not just its corners.
+    faces = tuple(tuple(names[i] for i in f) for f in body.faces)
+    target = Target("bridge", "points", dict(zip(names, body.vertices_m)), mesh="bridge.obj", faces=faces)
     return target, body
 
 

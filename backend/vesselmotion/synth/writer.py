@@ -25,6 +25,7 @@ from av.video.reformatter import Colorspace
 from ..formats.camera import write_camera_json
 from ..formats.motions import write_motions
 from ..formats.seed import Seed, write_seed_json
+from ..formats.mesh import write_obj
 from ..formats.vessel import write_vessel_json
 from .motions import SineMotion, T_earth_from_vessel, random_motion, truth_series
 from .render import FrameRenderer, RenderOptions
@@ -163,6 +164,14 @@ class ClipSummary:
     files: tuple[str, ...]
 
 
+def _write_meshes(out: Path, scene: Scene) -> None:
+    """The OBJ mesh of every body that stands for a target with a (relative) ``mesh``."""
+    meshes = {t.name: t.mesh for t in scene.vessel.targets if t.mesh and "://" not in t.mesh}
+    for body in scene.bodies:
+        if body.target in meshes:
+            write_obj(out / meshes[body.target], body.vertices_m, body.faces)
+
+
 def seed_from_truth(truth: TruthPoints, frame: int, rng: np.random.Generator) -> Seed:
     """An operator's seed: every visible point, each off by a random <= 2 px (uniform in a disc)."""
     targets: dict[str, dict[str, np.ndarray]] = {}
@@ -188,6 +197,7 @@ def _write_truth(out: Path, scene: Scene, run: _Run, truths: list[TruthPoints], 
     """camera.json, vessel.json, truth.csv and truth_points.npz."""
     write_camera_json(out / "camera.json", scene.camera)
     write_vessel_json(out / "vessel.json", scene.vessel)
+    _write_meshes(out, scene)
     xy, vis = np.stack([t.xy_px for t in truths]), np.stack([t.visible for t in truths])
     frames = np.arange(len(truths))
     write_motions(out / "truth.csv", truth_series(run.t_s, frames, run.motions, vis.sum(axis=1), meta))

@@ -1,31 +1,34 @@
-"""What of a cuboid target a camera sees from a given pose: faces, edges, corners.
+"""What of a rigid polyhedral target a camera sees from a given pose: faces, edges, corners.
 
-A cuboid target stands on the deck, so its bottom face ("-z") is never visible. A face is
-visible when its outward normal points towards the camera by more than ``min_cos`` (faces
-seen edge-on give no usable corners: their edges crowd together).
+Works for cuboids (their 6 faces) and for ``points`` targets whose faces are known from a
+mesh (a convex superstructure block). A target stands on the deck, so a face whose outward
+normal points straight down (a cuboid's bottom "-z", a block's floor) is never visible. A
+face is visible when its outward normal points towards the camera by more than ``min_cos``
+(faces seen edge-on give no usable corners: their edges crowd together). Occlusion by other
+objects is not modelled; the targets are assumed convex.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 import numpy as np
 
-from ..targets import CUBOID_EDGES, CUBOID_FACES, Target
+from ..targets import CUBOID_FACES, Target
 
-__all__ = ["CuboidView", "cuboid_view"]
+__all__ = ["CuboidView", "cuboid_view", "target_view", "surface_faces"]
 
 
 @dataclass(frozen=True)
 class CuboidView:
-    """The visible part of a cuboid.
+    """The visible part of a polyhedral target.
 
     Attributes
     ----------
     faces : tuple of str
-        Visible face names ("+x", "-y", "+z", ...).
+        Names of the visible faces: a cuboid's "+x", "-y", "+z"...; "face<i>" (the i-th of
+        :func:`surface_faces`) for a mesh target.
     edges : tuple of (str, str)
-        Visible edges (corner-name pairs), each belonging to at least one visible face.
+        Visible edges (point-name pairs), each belonging to at least one visible face.
     corners : tuple of str
         Visible corners.
     corner_edges : dict of str -> tuple of int
@@ -38,46 +41,79 @@ class CuboidView:
     corner_edges: dict[str, tuple[int, ...]]
 
 
-def cuboid_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: float = 0.12) -> CuboidView:
-    """Visible faces, edges and corners of ``target`` under the pose (R, t).
+def surface_faces(target: Target) -> tuple[tuple[str, ...], ...]:
+    """The faces that can ever be seen, as point-name cycles oriented outwards.
 
-    Parameters
-    ----------
-    target : Target
-        A ``cuboid`` target (its 8 named corners in vessel axes).
-    R_cam_from_vessel : ndarray (3, 3)
-    t_cam_from_vessel : ndarray (3,), metres
-    min_cos : float
-        Cosine between the face normal and the direction to the camera below which a face
-        counts as edge-on (hidden).
+    Cuboids: the 5 faces other than the bottom. Mesh targets: their faces less the
+    downward-facing ones.
     """
-    if target.kind != "cuboid":
-        raise ValueError(f"target {target.name!r} is {target.kind!r}, not a cuboid")
+    if target.kind == "cuboid":
+        return tuple(c for name, (_, c) in CUBOID_FACES.items() if name != "-z")
+    if not target.faces:
+        return ()
+    P = target.points_m
+    centre = np.mean([P[n] for f in target.faces for n in f], axis=0)
+    out = []
+    for f in target.faces:
+        Q = np.array([P[n] for n in f])
+        n = _newell(Q)
+        if n @ (Q.mean(axis=0) - centre) < 0:
+            f, n = tuple(reversed(f)), -n
+        if n[2] > -0.99:
+            out.append(tuple(f))
+    return tuple(out)
+
+
+def _newell(Q: np.ndarray) -> np.ndarray:
+    n = np.zeros(3)
+    for a, b in zip(Q, np.roll(Q, -1, axis=0)):
+        n += [(a[1] - b[1]) * (a[2] + b[2]), (a[2] - b[2]) * (a[0] + b[0]), (a[0] - b[0]) * (a[1] + b[1])]
+    return n / np.linalg.norm(n)
+
+
+def target_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: float = 0.12,
+                faces: tuple[tuple[str, ...], ...] | None = None) -> CuboidView:
+    """Visible faces, edges and corners of ``target`` under the pose (R, t), metres.
+
+    ``faces``: :func:`surface_faces` of the target, when the caller keeps them (per frame
+    this saves recomputing them).
+    """
     R = np.asarray(R_cam_from_vessel, dtype=float)
     t = np.asarray(t_cam_from_vessel, dtype=float)
-    P = {k: R @ v + t for k, v in target.points_m.items()}
-    faces = []
-    for name, (_, corners) in CUBOID_FACES.items():
-        if name == "-z":
-            continue
-        Q = np.array([P[c] for c in corners])
+    faces = surface_faces(target) if faces is None else faces
+    P = target.points_m
+    visible = []
+    for i, f in enumerate(faces):
+        Q = np.array([P[c] for c in f]) @ R.T + t
         u, v = Q[1] - Q[0], Q[2] - Q[1]
         n = np.array([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
         centre = Q.mean(axis=0)
         cos = -float(n @ centre) / float(np.sqrt((n @ n) * (centre @ centre)))
         if cos > min_cos:
-            faces.append(name)
+            visible.append(i)
     edge_set: list[tuple[str, str]] = []
-    for name in faces:
-        c = CUBOID_FACES[name][1]
-        for i in range(4):
-            a, b = c[i], c[(i + 1) % 4]
-            e = (a, b) if (a, b) in _EDGE_INDEX else (b, a)
-            if e not in edge_set:
-                edge_set.append(e)
+    seen: set[frozenset] = set()
+    for i in visible:
+        f = faces[i]
+        for a, b in zip(f, f[1:] + f[:1]):
+            key = frozenset((a, b))
+            if key not in seen:
+                seen.add(key)
+                edge_set.append((a, b) if a < b else (b, a))
     corners = sorted({c for e in edge_set for c in e})
     corner_edges = {c: tuple(i for i, e in enumerate(edge_set) if c in e) for c in corners}
-    return CuboidView(tuple(faces), tuple(edge_set), tuple(corners), corner_edges)
+    names = _face_names(target)
+    return CuboidView(tuple(names[i] for i in visible), tuple(edge_set), tuple(corners), corner_edges)
 
 
-_EDGE_INDEX = {e: i for i, e in enumerate(CUBOID_EDGES)}
+def _face_names(target: Target) -> tuple[str, ...]:
+    if target.kind == "cuboid":
+        return tuple(name for name in CUBOID_FACES if name != "-z")
+    return tuple(f"face{i}" for i in range(len(surface_faces(target))))
+
+
+def cuboid_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: float = 0.12) -> CuboidView:
+    """:func:`target_view` for a ``cuboid`` target (refuses other kinds)."""
+    if target.kind != "cuboid":
+        raise ValueError(f"target {target.name!r} is {target.kind!r}, not a cuboid")
+    return target_view(target, R_cam_from_vessel, t_cam_from_vessel, min_cos)

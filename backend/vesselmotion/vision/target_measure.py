@@ -17,14 +17,15 @@ import numpy as np
 
 from ..targets import Target
 from .camera import CameraModel
-from .cuboid import cuboid_view
+from .cuboid import surface_faces, target_view
 from .edges import EdgeSearch, intersect_line_sets, measure_edges
 
 __all__ = ["PointObs", "CuboidMeasurer", "KltMeasurer", "measure_cuboids"]
 
 #: Floor on a corner's standard deviation: below it the line-fit statistics are optimistic
-#: (compression and blur make errors along an edge correlated).
-MIN_CORNER_SIGMA_PX = 0.02
+#: (compression makes the errors along an edge correlated). On the H.264 benchmark clips the
+#: corners' real frame-to-frame scatter is 0.05-0.1 px at 1080p.
+MIN_CORNER_SIGMA_PX = 0.05
 
 
 @dataclass(frozen=True)
@@ -56,11 +57,13 @@ def _pose_parts(T):
 
 
 class CuboidMeasurer:
-    """Sub-pixel corners of one cuboid target from its visible edges."""
+    """Sub-pixel corners of one polyhedral target (a cuboid, or a ``points`` target with mesh
+    faces) from its visible edges."""
 
     def __init__(self, target: Target, camera: CameraModel) -> None:
         self.target = target
         self.camera = camera
+        self._faces = surface_faces(target)
         self._polarity: dict[tuple[str, str], float] = {}
 
     def reset_polarity(self) -> None:
@@ -71,7 +74,7 @@ class CuboidMeasurer:
         """The visible edges under a pose: (view, edge end points in camera axes (E, 2, 3),
         expected polarity (E,))."""
         R, t = _pose_parts(T_cam_from_vessel)
-        view = cuboid_view(self.target, R, t)
+        view = target_view(self.target, R, t, faces=self._faces)
         P = self.target.points_m
         ends = np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in view.edges]).reshape(-1, 2, 3)
         pol = np.array([self._polarity.get(e, 0.0) for e in view.edges])

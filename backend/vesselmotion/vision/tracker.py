@@ -118,8 +118,11 @@ class VesselTracker:
         self.camera = camera
         self.vessel = vessel
         self.config = config or TrackerConfig()
-        self._cuboids = [CuboidMeasurer(t, camera) for t in vessel.targets if t.kind == "cuboid"]
-        self._klt = [KltMeasurer(t, camera) for t in vessel.targets if t.kind in ("points", "aruco")]
+        # Targets with known faces (cuboids, meshed superstructures) are measured by their
+        # edges; the others (points without a mesh, markers) are followed by KLT.
+        edged = [t for t in vessel.targets if t.kind == "cuboid" or (t.kind == "points" and t.faces)]
+        self._cuboids = [CuboidMeasurer(t, camera) for t in edged]
+        self._klt = [KltMeasurer(t, camera) for t in vessel.targets if t not in edged]
         self._last: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._lost_run = 0
