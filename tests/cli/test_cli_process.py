@@ -66,3 +66,18 @@ def test_bad_inputs_fail_with_one_line(small_clip, tmp_path):
                                     "--out", str(tmp_path / "m.csv")])
     assert res.exit_code != 0 and "missing.mp4" in res.output
     assert not (tmp_path / "m.csv").exists()
+
+
+def test_unaided_process_needs_and_uses_the_viewing_side(small_clip, tmp_path):
+    base = ["process", str(small_clip.video), "--camera", str(small_clip.camera), "--vessel",
+            str(small_clip.vessel), "--out", str(tmp_path / "m.csv"), "--quiet", "--end", "0.4"]
+    # Two identical cubes are symmetric under a half-turn: without a seed or a viewing side
+    # the labelling is ambiguous and must be refused, not guessed.
+    refused = CliRunner().invoke(main, base)
+    assert refused.exit_code == 2 and "viewing" in refused.output.lower()
+    ok = CliRunner().invoke(main, base + ["--viewing-side", "starboard"])
+    assert ok.exit_code == 0, ok.output
+    measured = read_motions(tmp_path / "m.csv")
+    e = errors_against_truth(measured, read_motions(small_clip.truth))
+    assert e.n_compared == len(measured) == 10
+    assert max(e.rmse[d] for d in ("surge", "sway", "heave")) < 3.0

@@ -18,6 +18,8 @@ from ..ingest.pipeline import measure_source, series_from_records
 from ..ingest.sources import open_source
 from ..motion.froude import to_prototype
 from ..motion.poses import Reference
+from ..vision.detect_cuboid import DetectConfig
+from ..vision.labelling import LabellingConfig
 from ..vision.pose import DEFAULT_SOLVER, SOLVERS, SolverConfig
 from ..vision.tracker import TrackerConfig
 from . import main
@@ -69,7 +71,10 @@ class _Progress:
 @click.argument("input_spec", metavar="INPUT")
 @click.option("--camera", "camera_path", required=True, type=click.Path(dir_okay=False), help="camera.json or OpenCV YAML/XML.")
 @click.option("--vessel", "vessel_path", required=True, type=click.Path(dir_okay=False), help="vessel.json.")
-@click.option("--seed", "seed_path", type=click.Path(dir_okay=False), help="seed.json (where each target is in one frame).")
+@click.option("--seed", "seed_path", type=click.Path(dir_okay=False),
+              help="seed.json (where each target is in one frame); without it the cuboid targets are found unaided.")
+@click.option("--viewing-side", default="", help="Where the camera stands, e.g. 'starboard bow': resolves a "
+              "symmetric set of cubes when no seed is given.")
 @click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False), help="Motions file to write.")
 @click.option("--format", "fmt", type=click.Choice(["csv", "json"]), default="csv", show_default=True)
 @click.option("--solver", type=click.Choice(list(SOLVERS)), default=DEFAULT_SOLVER, show_default=True,
@@ -83,15 +88,17 @@ class _Progress:
 @click.option("--end", "end_s", type=float, help="End time, seconds.")
 @click.option("--step", type=click.IntRange(min=1), default=1, show_default=True, help="Use every Nth frame.")
 @click.option("--quiet", is_flag=True, help="No progress line.")
-def process(input_spec, camera_path, vessel_path, seed_path, out_path, fmt, solver, no_refine,
+def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_path, fmt, solver, no_refine,
             prototype, reference, fps, start_s, end_s, step, quiet):
     """Measure the six motions of the vessel in INPUT (a video file, image folder or glob)."""
     ref = parse_reference(reference)
     camera = read_camera(camera_path)
     vessel = read_vessel(vessel_path)
-    if seed_path is None:
-        raise click.UsageError("--seed is required: this engine starts tracking from an operator's seed")
-    seed = read_seed(seed_path, vessel)
+    seed = read_seed(seed_path, vessel) if seed_path else None
+    try:
+        detect = DetectConfig(labelling=LabellingConfig(viewing_side=viewing_side))
+    except ValueError as err:
+        raise click.BadParameter(str(err), param_hint="--viewing-side") from err
     is_posit = solver == "posit"
     config = TrackerConfig(solver=SolverConfig(method=solver, refine=not (no_refine or is_posit)))
     t0 = time.perf_counter()
@@ -108,7 +115,7 @@ def process(input_spec, camera_path, vessel_path, seed_path, out_path, fmt, solv
             bar.update(n_done, lost)
 
         try:
-            records = measure_source(src, camera, vessel, seed, config, on_record)
+            records = measure_source(src, camera, vessel, seed, config, on_record, detect)
         finally:
             bar.close()
     wall = time.perf_counter() - t0

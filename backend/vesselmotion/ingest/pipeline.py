@@ -21,6 +21,7 @@ from ..motion.poses import Reference, motions_from_poses
 from ..motion.series import MotionSeries
 from ..targets import Vessel
 from ..vision.camera import CameraModel
+from ..vision.detect_cuboid import DetectConfig, detect_vessel
 from ..vision.tracker import TrackerConfig, VesselTracker
 
 __all__ = ["FrameRecord", "measure_frames", "measure_source", "series_from_records", "prefetched", "STATUS_BEFORE_SEED"]
@@ -59,31 +60,40 @@ class FrameRecord:
     target_rms_px: dict = field(default_factory=dict)
 
 
-def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed,
-                   config: TrackerConfig | None = None) -> Iterator[FrameRecord]:
+def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed | None,
+                   config: TrackerConfig | None = None,
+                   detect: DetectConfig | None = None) -> Iterator[FrameRecord]:
     """Track the vessel through ``frames`` (objects with index, t_s, image, status).
 
-    The tracker starts at ``seed.frame``; earlier frames are reported ``before_seed``.
+    With a seed the tracker starts at ``seed.frame`` (earlier frames are reported
+    ``before_seed``). Without one, the cuboid targets are found unaided
+    (:func:`~vesselmotion.vision.detect_cuboid.detect_vessel`, configured by ``detect``) in
+    the first decodable frame, which then serves as the seed.
 
     Raises
     ------
     TrackingError
-        The seed frame is missing, undecodable, or its targets cannot be measured.
+        The seed frame is missing or undecodable, its targets cannot be measured, or the
+        unaided detection cannot find or unambiguously label the targets.
     """
     tracker = VesselTracker(camera, vessel, config)
     started = False
     for fr in frames:
-        if fr.index < seed.frame:
+        if seed is not None and fr.index < seed.frame:
             yield FrameRecord(fr.index, fr.t_s, STATUS_BEFORE_SEED, None, float("nan"), 0)
             continue
         if not started:
-            if fr.index != seed.frame or fr.image is None:
+            if seed is None and fr.image is None:
+                yield FrameRecord(fr.index, fr.t_s, fr.status, None, float("nan"), 0)
+                continue
+            if seed is not None and (fr.index != seed.frame or fr.image is None):
                 raise TrackingError(
                     f"the seed is for frame {seed.frame} but that frame is "
                     f"{'undecodable' if fr.index == seed.frame else 'not in the selected range'}"
                 )
             _check_size(fr.image, camera)
-            m = tracker.initialise(fr.image, seed.targets)
+            targets = seed.targets if seed is not None else detect_vessel(fr.image, camera, vessel, detect or DetectConfig()).targets
+            m = tracker.initialise(fr.image, targets)
             started = True
         elif fr.image is None:
             tracker.skip()
@@ -93,18 +103,20 @@ def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: 
             m = tracker.track(fr.image)
         yield FrameRecord(fr.index, fr.t_s, m.status, m.T_cam_from_vessel, m.rms_px, m.n_points, m.target_rms_px)
     if not started:
-        raise TrackingError(f"the source ended before the seed frame {seed.frame}")
+        raise TrackingError("the source ended before the seed frame" if seed is not None
+                            else "the source has no decodable frame to find the targets in")
 
 
-def measure_source(source: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed,
+def measure_source(source: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed | None,
                    config: TrackerConfig | None = None,
-                   on_record: Callable[[FrameRecord, int], None] | None = None) -> list[FrameRecord]:
+                   on_record: Callable[[FrameRecord, int], None] | None = None,
+                   detect: DetectConfig | None = None) -> list[FrameRecord]:
     """Measure a whole frame source, decoding in a background thread.
 
     ``on_record(record, n_done)`` is called after each frame (progress reporting).
     """
     records: list[FrameRecord] = []
-    for rec in measure_frames(prefetched(source), camera, vessel, seed, config):
+    for rec in measure_frames(prefetched(source), camera, vessel, seed, config, detect):
         records.append(rec)
         if on_record is not None:
             on_record(rec, len(records))
