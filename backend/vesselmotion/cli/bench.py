@@ -19,14 +19,15 @@ def bench() -> None:
     """Benchmarks that print tables of measured figures."""
 
 
-def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], seed: int, quiet: bool) -> ClipFiles:
+def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], seed: int, crf: int,
+                 quiet: bool) -> ClipFiles:
     from ..synth.presets import default_scene
     from ..synth.render import RenderOptions
     from ..synth.writer import render_clip
 
     clip = ClipFiles(folder)
     stamp = folder / "bench-params.json"
-    params = {"duration_s": duration_s, "resolution": list(resolution), "seed": seed}
+    params = {"duration_s": duration_s, "resolution": list(resolution), "seed": seed, "crf": crf}
     if clip.complete() and stamp.exists() and json.loads(stamp.read_text()) == params:
         return clip
 
@@ -35,7 +36,7 @@ def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], s
             sys.stderr.write(f"\rrendering {done}/{total}   ")
 
     render_clip(default_scene(resolution), folder, duration_s=duration_s, fps=25.0,
-                options=RenderOptions(seed=seed), progress=progress)
+                options=RenderOptions(seed=seed, crf=crf), progress=progress)
     if not quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
     stamp.write_text(json.dumps(params))
@@ -54,20 +55,24 @@ def _resolution(text: str) -> tuple[int, int]:
 @click.option("--duration", "duration_s", type=float, default=20.0, show_default=True, help="Clip length, s (25 fps).")
 @click.option("--resolution", default="1920x1080", show_default=True, help="WIDTHxHEIGHT.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seeds the motions, noise and seed clicks.")
+@click.option("--crf", type=click.IntRange(0, 51), default=20, show_default=True,
+              help="H.264 quality; 20 gives ~4.4 Mbit/s at 1080p25, a typical camera stream (18: ~16 Mbit/s).")
 @click.option("--workdir", type=click.Path(file_okay=False), default="data/bench/accuracy", show_default=True,
               help="Where the clip is rendered (re-used when its parameters match).")
 @click.option("--solvers", default=f"{DEFAULT_SOLVER},posit", show_default=True,
               help="Comma-separated solvers to compare (the first is the default's row).")
 @click.option("--quiet", is_flag=True)
-def accuracy(duration_s, resolution, seed, workdir, solvers, quiet):
+def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quiet):
     """RMSE against ground truth per DOF and the process rate, on the study-like clip."""
     wh = _resolution(resolution)
-    clip = _render_clip(Path(workdir) / f"clip-{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}", duration_s, wh, seed, quiet)
+    name = f"clip-{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}-crf{crf}"
+    clip = _render_clip(Path(workdir) / name, duration_s, wh, seed, crf, quiet)
+    mbit = clip.video.stat().st_size * 8 / duration_s / 1e6
     runs = []
     for name in [s.strip() for s in solvers.split(",") if s.strip()]:
         cfg = SolverConfig(method=name, refine=name != "posit")
         label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
         runs.append(run_solver(clip, label, cfg))
-    title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264, {duration_s:g} s at 25 fps, two 80 mm cubes + bridge, "
-             f"seeded; RMSE vs truth at model scale")
+    title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264 crf {crf} ({mbit:.1f} Mbit/s), {duration_s:g} s at 25 fps, "
+             f"seed {seed}; two 80 mm cubes + meshed bridge, seeded; RMSE vs truth at model scale")
     click.echo(format_table(runs, decode_rate(clip.video), title))

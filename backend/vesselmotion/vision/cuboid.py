@@ -102,14 +102,11 @@ def target_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: f
                 edge_set.append((a, b) if a < b else (b, a))
     corners = sorted({c for e in edge_set for c in e})
     corner_edges = {c: tuple(i for i, e in enumerate(edge_set) if c in e) for c in corners}
-    names = _face_names(target)
+    names = _CUBOID_FACE_NAMES if target.kind == "cuboid" else tuple(f"face{i}" for i in range(len(faces)))
     return CuboidView(tuple(names[i] for i in visible), tuple(edge_set), tuple(corners), corner_edges)
 
 
-def _face_names(target: Target) -> tuple[str, ...]:
-    if target.kind == "cuboid":
-        return tuple(name for name in CUBOID_FACES if name != "-z")
-    return tuple(f"face{i}" for i in range(len(surface_faces(target))))
+_CUBOID_FACE_NAMES = tuple(name for name in CUBOID_FACES if name != "-z")
 
 
 def cuboid_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: float = 0.12) -> CuboidView:

@@ -69,7 +69,7 @@ class TrackerConfig:
     max_step_deg: float = 3.0
     outlier_px: float = 1.0
     weighted: bool = True
-    resample_px: float = 0.3
+    resample_px: float = 0.6
 
 
 @dataclass(frozen=True)
