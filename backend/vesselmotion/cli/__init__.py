@@ -29,4 +29,8 @@ def main() -> None:
 
 
 # Sub-commands (one module each).
+from . import serve as _serve  # noqa: E402,F401
 from . import calibrate as _calibrate  # noqa: E402,F401
+from . import process as _process  # noqa: E402,F401
+from . import bench as _bench  # noqa: E402,F401
+from . import synth as _synth  # noqa: E402,F401

@@ -1,0 +1,72 @@
+"""Sources: recorded videos and live streams bound to a berth, camera and vessel."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from ..models import SOURCE_STATUSES, Source
+
+__all__ = ["SourceSpec", "create_source", "get_source", "list_sources", "set_source_status",
+           "delete_source"]
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """What a new source is: ``kind`` "recording" (``uri`` = path) or "stream" (URL)."""
+
+    kind: str
+    berth_id: int
+    camera_id: int
+    vessel_id: int
+    uri: str
+    name: str | None = None
+    seed: dict[str, Any] | None = None
+    fps: float | None = None
+
+
+def create_source(session: Session, spec: SourceSpec) -> Source:
+    """Add a source (status "new")."""
+    source = Source(kind=spec.kind, berth_id=spec.berth_id, camera_id=spec.camera_id,
+                    vessel_id=spec.vessel_id, uri=spec.uri, name=spec.name, seed=spec.seed,
+                    fps=spec.fps, status="new")
+    session.add(source)
+    session.flush()
+    return source
+
+
+def get_source(session: Session, source_id: int) -> Source | None:
+    """The source with this id, or None."""
+    return session.get(Source, source_id)
+
+
+def list_sources(session: Session, berth_id: int | None = None) -> list[Source]:
+    """Sources (of one berth, or all), newest first."""
+    query = select(Source).order_by(Source.id.desc())
+    if berth_id is not None:
+        query = query.where(Source.berth_id == berth_id)
+    return list(session.scalars(query))
+
+
+def set_source_status(session: Session, source_id: int, status: str) -> Source | None:
+    """Change a source's status (one of SOURCE_STATUSES); None when it does not exist."""
+    if status not in SOURCE_STATUSES:
+        raise ValueError(f"source status must be one of {SOURCE_STATUSES}, got {status!r}")
+    source = session.get(Source, source_id)
+    if source is not None:
+        source.status = status
+        session.flush()
+    return source
+
+
+def delete_source(session: Session, source_id: int) -> bool:
+    """Delete a source with its jobs and motion samples; False when it does not exist."""
+    source = session.get(Source, source_id)
+    if source is None:
+        return False
+    session.delete(source)
+    session.flush()
+    return True
