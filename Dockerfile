@@ -12,7 +12,7 @@ RUN useradd --create-home --uid 1000 vesselmotion \
     && mkdir -p /data && chown vesselmotion /data
 
 # Dependencies first, so that a code change does not reinstall them.
-COPY pyproject.toml ./
+COPY pyproject.toml README.md ./
 COPY backend ./backend
 RUN pip install -e .
 

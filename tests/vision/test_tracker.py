@@ -71,12 +71,21 @@ def test_lost_frame_is_marked_and_tracking_recovers(small_clip):
     assert all(r.status == "ok" for r in back)
 
 
-def test_posit_solver_tracks_too(small_clip):
+def test_posit_reports_its_own_pose_while_tracking_stays_least_squares(small_clip):
     cam, vessel, seed = _load(small_clip)
-    frames = _frames(small_clip, 10)
-    tr = VesselTracker(cam, vessel, TrackerConfig(solver=SolverConfig(method="posit", refine=False)))
-    res = [tr.initialise(frames[0], seed.targets)] + [tr.track(f) for f in frames[1:]]
-    assert all(r.status == "ok" for r in res)
+    truth = np.load(small_clip.folder / "truth_points.npz")
+    frames = _frames(small_clip, 12)
+    posit = VesselTracker(cam, vessel, TrackerConfig(solver=SolverConfig(method="posit", refine=False)))
+    default = VesselTracker(cam, vessel)
+    rp = [posit.initialise(frames[0], seed.targets)] + [posit.track(f) for f in frames[1:]]
+    rd = [default.initialise(frames[0], seed.targets)] + [default.track(f) for f in frames[1:]]
+    assert all(r.status == "ok" for r in rp + rd)
+    for i, (a, b) in enumerate(zip(rp, rd)):
+        # Same points, a different solver: POSIT's pose is really the one reported...
+        assert np.abs(a.T_cam_from_vessel - b.T_cam_from_vessel).max() > 1e-7
+        # ...and its image RMS is above the least-squares one on the same points.
+        assert a.rms_px >= b.rms_px - 1e-9
+        assert np.linalg.norm(a.T_cam_from_vessel[:3, 3] - truth["T_cam_from_vessel"][i][:3, 3]) < 0.02
 
 
 @pytest.mark.parametrize(

@@ -34,17 +34,15 @@ class TrackerConfig:
     Attributes
     ----------
     solver : SolverConfig
-        The pose solver applied to the measured points each frame.
+        The pose solver whose pose is reported for each frame. Tracking itself always uses
+        a least-squares pose (this solver when it refines, else SQPnP+LM); an unrefined
+        solver's pose (POSIT, as in the study) is checked against it.
     search_radius_px : float
         Edge search half-width around the predicted edges in normal tracking.
     acquire_radius_px : float
         Edge search half-width when (re-)acquiring from a seed or after a loss.
     max_rms_px : float
         Frames whose reprojection RMS exceeds this are ``lost``.
-    max_rms_unrefined_px : float
-        The same limit for a solver without least-squares refinement (``posit`` as in the
-        study minimises an object-space error: on the same points its image RMS is several
-        times SQPnP+LM's, e.g. 0.9 px against 0.15 px).
     min_points : int
         Fewest points for a pose (a pose needs 4; more protects against a wrong one).
     max_step_m, max_step_deg : float
@@ -63,7 +61,6 @@ class TrackerConfig:
     search_radius_px: float = 4.0
     acquire_radius_px: float = 7.0
     max_rms_px: float = 1.0
-    max_rms_unrefined_px: float = 3.0
     min_points: int = 6
     max_step_m: float = 0.05
     max_step_deg: float = 3.0
@@ -123,6 +120,11 @@ class VesselTracker:
         edged = [t for t in vessel.targets if t.kind == "cuboid" or (t.kind == "points" and t.faces)]
         self._cuboids = [CuboidMeasurer(t, camera) for t in edged]
         self._klt = [KltMeasurer(t, camera) for t in vessel.targets if t not in edged]
+        # Tracking always runs on a least-squares pose (a prediction from an unrefined
+        # solver such as POSIT drifts off the edges); the configured solver gives the
+        # reported pose (see _report).
+        solver = self.config.solver
+        self._tracking_solver = solver if solver.refine else SolverConfig(method="sqpnp", refine=True)
         self._last: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._lost_run = 0
@@ -163,7 +165,7 @@ class VesselTracker:
                 f"{result.n_points} points): check the seed and the camera calibration"
             )
         self._last, self._prev, self._lost_run = result.T_cam_from_vessel, None, 0
-        return result
+        return self._report(result)
 
     def track(self, image: np.ndarray) -> FrameMeasurement:
         """Measure the next frame."""
@@ -181,9 +183,9 @@ class VesselTracker:
             self._prev = self._last if self._lost_run == 0 else None
             self._last = result.T_cam_from_vessel
             self._lost_run = 0
-        else:
-            self._prev = None
-            self._lost_run += 1
+            return self._report(result)
+        self._prev = None
+        self._lost_run += 1
         return result
 
     def skip(self) -> None:
@@ -222,8 +224,7 @@ class VesselTracker:
             if pose is None:
                 return FrameMeasurement("lost", None, float("nan"), tuple(obs))
             R, t, res = pose
-            floor = self.config.outlier_px * (1 if self.config.solver.refine else 3)
-            limit = max(floor, 4 * float(np.median(res)))
+            limit = max(self.config.outlier_px, 4 * float(np.median(res)))
             keep = res <= limit
             if keep.all() or keep.sum() < self.config.min_points:
                 break
@@ -234,17 +235,43 @@ class VesselTracker:
     def _solve(self, obs, T_pred):
         X = np.array([o.xyz_m for o in obs])
         uv = np.array([o.xy_px for o in obs])
-        cfg = self.config.solver
+        cfg = self._tracking_solver
         try:
             est = solve_pose(X, uv, self.camera, cfg, guess=(T_pred[:3, :3], T_pred[:3, 3]))
         except PoseError:
             return None
         R, t, res = est.R, est.t, np.asarray(est.residuals_px, dtype=float)
-        if self.config.weighted and cfg.method != "posit":
+        if self.config.weighted:
             sig = np.array([o.sigma_px for o in obs])
             wp = refine_pose_weighted(X, uv, sig, self.camera, R, t)
             R, t, res = wp.R, wp.t, wp.residuals_px
         return R, t, res
+
+    def _report(self, tracked: FrameMeasurement) -> FrameMeasurement:
+        """The frame's reported pose: the configured solver on the tracked points.
+
+        Without refinement (``posit``, the study's method) the configured solver differs from
+        the tracking one; its pose is reported, unless it is further from the least-squares
+        pose than a frame's plausible motion (a POSIT failure): then the frame is
+        ``solver_failed``, a gap rather than a wrong measurement.
+        """
+        solver = self.config.solver
+        if solver == self._tracking_solver:
+            return tracked
+        X = np.array([o.xyz_m for o in tracked.points])
+        uv = np.array([o.xy_px for o in tracked.points])
+        try:
+            est = solve_pose(X, uv, self.camera, solver)
+        except PoseError:
+            return FrameMeasurement("solver_failed", None, float("nan"), tracked.points, tracked.target_rms_px)
+        T = _T(est.R, est.t)
+        T_ls = tracked.T_cam_from_vessel
+        far_m = float(np.linalg.norm(T[:3, 3] - T_ls[:3, 3])) > self.config.max_step_m
+        far_deg = float(np.degrees(rotation_angle(T[:3, :3], T_ls[:3, :3]))) > self.config.max_step_deg
+        res = np.asarray(est.residuals_px, dtype=float)
+        if far_m or far_deg:
+            return FrameMeasurement("solver_failed", None, est.rms_px, tracked.points, _per_target_rms(tracked.points, res))
+        return FrameMeasurement("ok", T, est.rms_px, tracked.points, _per_target_rms(tracked.points, res))
 
     def _judge(self, result: FrameMeasurement, T_pred, T_last) -> FrameMeasurement:
         if result.T_cam_from_vessel is None:
@@ -253,13 +280,15 @@ class VesselTracker:
         reason = None
         if result.n_points < cfg.min_points:
             reason = "lost"
-        elif not result.rms_px <= (cfg.max_rms_px if cfg.solver.refine else cfg.max_rms_unrefined_px):
+        elif not result.rms_px <= cfg.max_rms_px:
             reason = "lost"
         else:
             T = result.T_cam_from_vessel
             step_m = float(np.linalg.norm(T[:3, 3] - T_last[:3, 3]))
             step_deg = float(np.degrees(rotation_angle(T_last[:3, :3], T[:3, :3])))
-            budget = 1 + self._lost_run
+            # After lost frames the vessel may have moved further, but never unboundedly:
+            # a pose far from the last good one is a wrong one.
+            budget = min(1 + self._lost_run, 4)
             if step_m > cfg.max_step_m * budget or step_deg > cfg.max_step_deg * budget:
                 reason = "lost"
         if reason is None:
