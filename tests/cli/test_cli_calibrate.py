@@ -8,8 +8,9 @@ from click.testing import CliRunner
 
 from vesselmotion.cli import main
 from vesselmotion.formats.camera import read_camera
+from shared_data import CHESSBOARD_DIR
 
-DATA = Path("/work/shared/data/opencv_chessboard")
+DATA = CHESSBOARD_DIR
 # OpenCV's published calibration of these 13 views (flags 0): see the folder's README.md.
 PUBLISHED_K = np.array([[532.80992189, 0, 342.4952186], [0, 532.93346422, 233.8879292], [0, 0, 1]])
 

@@ -10,8 +10,9 @@ import pytest
 from vesselmotion.errors import FormatError
 from vesselmotion.formats.camera import camera_from_dict, camera_to_dict, read_camera, write_camera_json
 from vesselmotion.vision.camera import CameraModel
+from shared_data import CHESSBOARD_DIR
 
-LEFT_YML = Path("/work/shared/data/opencv_chessboard/left_intrinsics.yml")
+LEFT_YML = CHESSBOARD_DIR / "left_intrinsics.yml"
 
 GOOD = {
     "image_size": [1920, 1080],

@@ -16,7 +16,9 @@ from vesselmotion.vision.calibration import (
     parse_calibration_flags,
 )
 
-DATA = Path("/work/shared/data/opencv_chessboard")
+from shared_data import CHESSBOARD_DIR  # noqa: E402
+
+DATA = CHESSBOARD_DIR
 VIEW_NAMES = [f"left{i:02d}.jpg" for i in range(1, 15) if i != 10]
 
 # OpenCV's modules/python/test/test_calibration.py (see the data folder's README.md).
