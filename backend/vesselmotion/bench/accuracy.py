@@ -9,7 +9,7 @@ known motions. Every solver is run through the same seeded tracking, and the who
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..analysis.accuracy import DofErrors, errors_against_truth
@@ -20,6 +20,8 @@ from ..formats.vessel import read_vessel
 from ..ingest.pipeline import measure_source, series_from_records
 from ..ingest.sources import open_source
 from ..motion.series import DOFS
+from ..vision.detect_cuboid import DetectConfig
+from ..vision.labelling import LabellingConfig
 from ..vision.pose import SolverConfig
 from ..vision.tracker import TrackerConfig
 
@@ -73,23 +75,26 @@ class SolverRun:
     frames_per_s: float
 
 
-def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple[str, ...] | None = None) -> SolverRun:
+def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple[str, ...] | None = None,
+               viewing_side: str | None = None) -> SolverRun:
     """Process the clip with ``solver`` (decoding included) and compare with the truth.
 
-    ``targets`` restricts the vessel to the named targets (e.g. the superstructure only).
+    ``targets`` restricts the vessel to the named targets (e.g. the superstructure only);
+    ``viewing_side`` runs unseeded: the cubes are found by the detector in the first frame.
     """
     camera = read_camera(clip.camera)
     vessel = read_vessel(clip.vessel)
     if targets is not None:
-        from dataclasses import replace
-
         vessel = replace(vessel, targets=tuple(t for t in vessel.targets if t.name in targets))
     seed = read_seed(clip.seed)
     seed = type(seed)(seed.frame, {k: v for k, v in seed.targets.items() if k in {t.name for t in vessel.targets}})
+    detect = None
+    if viewing_side is not None:
+        seed, detect = None, DetectConfig(labelling=LabellingConfig(viewing_side=viewing_side))
     config = TrackerConfig(solver=solver)
     t0 = time.perf_counter()
     with open_source(clip.video) as src:
-        records = measure_source(src, camera, vessel, seed, config)
+        records = measure_source(src, camera, vessel, seed, config, detect=detect)
     wall = time.perf_counter() - t0
     series = series_from_records(records)
     truth = read_motions(clip.truth)
@@ -108,7 +113,7 @@ def decode_rate(video: Path) -> float:
 
 def format_table(runs: list[SolverRun], decode_fps: float, title: str) -> str:
     """The benchmark table: RMSE per DOF (mm, deg), worst error, frames, rate."""
-    head = (f"{'solver':<22}" + "".join(f"{d + (' mm' if i < 3 else ' deg'):>11}" for i, d in enumerate(DOFS))
+    head = (f"{'run':<30}" + "".join(f"{d + (' mm' if i < 3 else ' deg'):>11}" for i, d in enumerate(DOFS))
             + f"{'max mm':>9}{'max deg':>9}{'ok/frames':>11}{'bad':>5}{'fps':>8}")
     lines = [title, head, "-" * len(head)]
     for r in runs:
@@ -116,11 +121,11 @@ def format_table(runs: list[SolverRun], decode_fps: float, title: str) -> str:
         worst_mm = max(e.max_abs[d] for d in DOFS[:3])
         worst_deg = max(e.max_abs[d] for d in DOFS[3:])
         lines.append(
-            f"{r.label:<22}" + "".join(f"{e.rmse[d]:>11.3f}" for d in DOFS)
+            f"{r.label:<30}" + "".join(f"{e.rmse[d]:>11.3f}" for d in DOFS)
             + f"{worst_mm:>9.2f}{worst_deg:>9.3f}{f'{e.n_compared}/{e.n_frames}':>11}{e.n_bad:>5}{r.frames_per_s:>8.1f}"
         )
     lines.append(f"decode only (same file, greyscale): {decode_fps:.1f} frames/s")
-    lines.append(f"targets (default solver): <= {TARGET_MM} mm, <= {TARGET_DEG} deg RMSE; >= 100 frames/s at 1080p; "
+    lines.append(f"targets (first row): <= {TARGET_MM} mm, <= {TARGET_DEG} deg RMSE; >= 100 frames/s at 1080p; "
                  f"{STUDY_FIGURES}")
     lines.append("'bad' = frames reported ok with an error > 5 mm or > 0.5 deg")
     return "\n".join(lines)

@@ -61,8 +61,9 @@ def _resolution(text: str) -> tuple[int, int]:
               help="Where the clip is rendered (re-used when its parameters match).")
 @click.option("--solvers", default=f"{DEFAULT_SOLVER},posit", show_default=True,
               help="Comma-separated solvers to compare (the first is the default's row).")
+@click.option("--quick", is_flag=True, help="Only the solver rows (no unseeded / cubes-only / superstructure-only rows).")
 @click.option("--quiet", is_flag=True)
-def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quiet):
+def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
     """RMSE against ground truth per DOF and the process rate, on the study-like clip."""
     wh = _resolution(resolution)
     name = f"clip-{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}-crf{crf}"
@@ -71,8 +72,13 @@ def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quiet):
     runs = []
     for name in [s.strip() for s in solvers.split(",") if s.strip()]:
         cfg = SolverConfig(method=name, refine=name != "posit")
-        label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
+        label = name + ("+lm+weighted, all targets" if name != "posit" else " (the study's), all")
         runs.append(run_solver(clip, label, cfg))
+    if not quick:
+        default = SolverConfig()
+        runs.append(run_solver(clip, "default, unseeded (detector)", default, viewing_side="starboard"))
+        runs.append(run_solver(clip, "default, the two cubes only", default, targets=("cube_fwd", "cube_aft")))
+        runs.append(run_solver(clip, "default, superstructure only", default, targets=("bridge",)))
     title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264 crf {crf} ({mbit:.1f} Mbit/s), {duration_s:g} s at 25 fps, "
              f"seed {seed}; two 80 mm cubes + meshed bridge, seeded; RMSE vs truth at model scale")
     click.echo(format_table(runs, decode_rate(clip.video), title))
