@@ -81,3 +81,13 @@ def test_unaided_process_needs_and_uses_the_viewing_side(small_clip, tmp_path):
     e = errors_against_truth(measured, read_motions(small_clip.truth))
     assert e.n_compared == len(measured) == 10
     assert max(e.rmse[d] for d in ("surge", "sway", "heave")) < 3.0
+
+
+def test_smoothed_copy_is_written_beside_the_raw_file(small_clip, tmp_path):
+    out = tmp_path / "m.csv"
+    res = _run(["process", str(small_clip.video), *_common(small_clip), "--out", str(out), "--quiet",
+                "--end", "0.6", "--smooth", "6.5"])
+    assert res.exit_code == 0, res.output
+    raw, smooth = read_motions(out), read_motions(tmp_path / "m.smoothed.csv")
+    assert len(raw) == len(smooth) and "smoothing" not in raw.meta and "RTS" in smooth.meta["smoothing"]
+    assert not np.array_equal(raw.motions, smooth.motions)

@@ -18,6 +18,7 @@ from ..ingest.pipeline import measure_source, series_from_records
 from ..ingest.sources import open_source
 from ..motion.froude import to_prototype
 from ..motion.poses import Reference
+from ..motion.smoothing import SmootherConfig, smooth_series
 from ..vision.detect_cuboid import DetectConfig
 from ..vision.labelling import LabellingConfig
 from ..vision.pose import DEFAULT_SOLVER, SOLVERS, SolverConfig
@@ -87,9 +88,12 @@ class _Progress:
 @click.option("--start", "start_s", type=float, help="Start time, seconds.")
 @click.option("--end", "end_s", type=float, help="End time, seconds.")
 @click.option("--step", type=click.IntRange(min=1), default=1, show_default=True, help="Use every Nth frame.")
+@click.option("--smooth", "smooth_hz", type=float, default=None,
+              help="Also write an RTS-smoothed copy (OUT.smoothed.csv/json) with gain 0.5 at this frequency, Hz at "
+                   "the data's scale (>= 3.2 x the highest wave frequency keeps it within 1 %); the raw file is unchanged.")
 @click.option("--quiet", is_flag=True, help="No progress line.")
 def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_path, fmt, solver, no_refine,
-            prototype, reference, fps, start_s, end_s, step, quiet):
+            prototype, reference, fps, start_s, end_s, step, smooth_hz, quiet):
     """Measure the six motions of the vessel in INPUT (a video file, image folder or glob)."""
     ref = parse_reference(reference)
     camera = read_camera(camera_path)
@@ -126,6 +130,13 @@ def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_p
         series = to_prototype(series, vessel.scale)
     Path(out_path).parent.mkdir(parents=True, exist_ok=True)
     write_motions(out_path, series, fmt=fmt)
+    if smooth_hz is not None:
+        try:
+            cfg = SmootherConfig(cutoff_hz=smooth_hz)
+        except ValueError as err:
+            raise click.BadParameter(str(err), param_hint="--smooth") from err
+        p = Path(out_path)
+        write_motions(p.with_name(f"{p.stem}.smoothed{p.suffix}"), smooth_series(series, cfg), fmt=fmt)
     _summary(series, wall)
 
 
