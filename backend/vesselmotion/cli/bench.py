@@ -82,3 +82,27 @@ def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
     title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264 crf {crf} ({mbit:.1f} Mbit/s), {duration_s:g} s at 25 fps, "
              f"seed {seed}; two 80 mm cubes + meshed bridge, seeded; RMSE vs truth at model scale")
     click.echo(format_table(runs, decode_rate(clip.video), title))
+
+
+@bench.command()
+@click.option("--resolution", default="1920x1080", show_default=True, help="WIDTHxHEIGHT.")
+@click.option("--seed", type=int, default=1, show_default=True, help="Seeds the rendering noise.")
+@click.option("--codec", type=click.Choice(["png", "h264"]), default="png", show_default=True,
+              help="png: lossless stills; h264: the same stills as a clip, one frame per pose, decoded.")
+@click.option("--crf", type=click.IntRange(0, 51), default=18, show_default=True, help="H.264 quality (--codec h264).")
+@click.option("--workdir", type=click.Path(file_okay=False), default="data/bench/verification", show_default=True,
+              help="Where the images are rendered (re-used when the set-up matches).")
+@click.option("--solvers", default=f"{DEFAULT_SOLVER},posit", show_default=True,
+              help="Comma-separated solvers to compare (posit without refinement: the study's).")
+def verification(resolution, seed, codec, crf, workdir, solvers):
+    """The study's static tests (Tables 1-6): one cube displaced and rotated, each image measured on its own."""
+    from ..bench.verification import VerificationSetup, format_report, run_verification
+
+    wh = _resolution(resolution)
+    setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf)
+    configs = {}
+    for name in [s.strip() for s in solvers.split(",") if s.strip()]:
+        label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
+        configs[label] = SolverConfig(method=name, refine=name != "posit")
+    folder = Path(workdir) / (f"{wh[0]}x{wh[1]}-seed{seed}-{codec}" + (f"-crf{crf}" if codec == "h264" else ""))
+    click.echo(format_report(run_verification(setup, folder, configs), setup))

@@ -1,0 +1,411 @@
+"""``vesselmotion bench verification``: the source study's static tests (its Tables 1-6), rendered.
+
+One 80 mm cube alone, seen obliquely by one camera, is displaced by 10, 50, 150, 500 and
+1500 mm in surge, sway and heave (each separately) and rotated by 15, 30 and 45 deg in roll,
+pitch and yaw. Every pose, and the reference pose (all zero), is rendered as a still image;
+**each image is measured on its own**, as the study measured its photographs: unaided
+detection (:func:`~vesselmotion.vision.detect_cuboid.detect_vessel`, the camera's viewing
+side declared) -> :meth:`VesselTracker.initialise <vesselmotion.vision.tracker.VesselTracker.initialise>`
+(sub-pixel edge-fitted corners) -> the configured solver's pose. The motions are that pose
+relative to the reference image's pose (:func:`~vesselmotion.motion.poses.motions_from_poses`);
+the truth is the commanded pose. A refusal at any step is a failed row, never a number.
+
+The set-up (:class:`VerificationSetup`) is ``single_cube_scene`` re-aimed, chosen so that the
+test is well posed for a symmetric cube and the cube stays fully in view:
+
+- A cube has no front: the detector names its corners from the declared viewing side
+  ("starboard bow"), so the camera must stay clearly inside that quadrant of the cube's own
+  axes in every test pose, and at least two faces must stay wide enough to be found. With
+  the camera 20 deg off the cube's +x axis towards -y, 32 deg above the horizontal, this
+  holds (by >= 11 deg) for roll to -45, pitch to +45 and yaw to +45 deg: rotations are
+  applied in those directions. (``single_cube_scene``'s 45 deg azimuth puts the camera
+  exactly abeam after a 45 deg yaw: there the cube looks the same for two labellings.)
+- 1500 mm displacements must stay in the image: the camera is 3.25 m from the cube's
+  reference position and aimed at ``aim_m``, off the cube, so that the cube at the
+  reference position and at the end of each 1.5 m move fits in the 1920x1080 frame (the
+  cube spans ~50 px). Surge is applied towards -x (away from the camera), sway towards +y,
+  heave upwards (the cube cannot go through the floor).
+- The light comes from high above (``light_direction``) so that the top face is clearly
+  brighter than the sides in every pose: with the default sun two faces of some rotated
+  poses are equally lit and merge into one region.
+
+:func:`in_frame` checks that every pose keeps all 8 corners inside the image; a pose that
+does not is marked in the table.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, replace
+from fractions import Fraction
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import TrackingError
+from ..motion.poses import motions_from_poses
+from ..motion.series import DOFS
+from ..motion.transforms import invert_transform
+from ..synth.motions import T_earth_from_vessel
+from ..synth.presets import look_at, single_cube_scene
+from ..synth.render import RenderOptions
+from ..synth.scene import Scene
+from ..synth.truth import truth_points
+from ..synth.writer import H264Writer, render_static
+from ..vision.camera import CameraModel
+from ..vision.detect_cuboid import DetectConfig, LabellingConfig, detect_vessel
+from ..vision.pose import SolverConfig
+from ..vision.tracker import TrackerConfig, VesselTracker
+
+__all__ = ["DISPLACEMENTS_M", "ROTATIONS_DEG", "STUDY_ERROR_PERCENT", "DIRECTIONS", "StaticCase", "static_cases",
+           "VerificationSetup", "verification_scene", "in_frame", "ImageResult", "measure_image", "CaseResult",
+           "case_results", "SolverReport", "run_verification", "format_report"]
+
+DISPLACEMENTS_M = (0.010, 0.050, 0.150, 0.500, 1.500)
+ROTATIONS_DEG = (15.0, 30.0, 45.0)
+#: The study's % errors of the moved axis (its Tables 1-6); it gives no sway row.
+STUDY_ERROR_PERCENT = {
+    "surge": (9.80, 4.90, 0.95, 0.28, 0.50), "sway": None, "heave": (50.10, 8.26, 1.03, 0.04, 0.21),
+    "roll": (0.07, 1.03, 0.91), "pitch": (3.00, 1.23, 0.18), "yaw": (0.40, 0.60, 0.38),
+}
+#: Sign of each test motion (module docstring: the directions in which the set-up is well posed).
+DIRECTIONS = {"surge": -1.0, "sway": 1.0, "heave": 1.0, "roll": -1.0, "pitch": 1.0, "yaw": 1.0}
+#: Issue 4's static-test targets.
+TARGET_MM_AT_10MM = 0.2
+TARGET_PERCENT_FROM_150MM = 0.1
+TARGET_DEG = 0.05
+#: The tilt of a rotated cube's vertical edges in the image reaches ~50 deg at 45 deg of roll.
+_MAX_TILT_DEG = 60.0
+
+
+@dataclass(frozen=True)
+class StaticCase:
+    """One static test: ``dof`` moved by ``true_value`` (m or deg, signed), the others zero."""
+
+    dof: str
+    true_value: float
+    study_percent: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.dof not in DOFS:
+            raise ValueError(f"dof must be one of {DOFS}, got {self.dof!r}")
+        if not (np.isfinite(self.true_value) and self.true_value != 0):
+            raise ValueError(f"a static test moves its axis: true_value must be finite and non-zero, "
+                             f"got {self.true_value}")
+
+    @property
+    def axis(self) -> int:
+        return DOFS.index(self.dof)
+
+    @property
+    def is_rotation(self) -> bool:
+        return self.axis >= 3
+
+    @property
+    def pose(self) -> np.ndarray:
+        """surge, sway, heave [m], roll, pitch, yaw [deg] (6,)."""
+        p = np.zeros(6)
+        p[self.axis] = self.true_value
+        return p
+
+
+def static_cases(displacements_m=DISPLACEMENTS_M, rotations_deg=ROTATIONS_DEG) -> tuple[StaticCase, ...]:
+    """The study's tests: each displacement on surge, sway, heave, then each rotation on roll, pitch, yaw.
+
+    Magnitudes are given positive; each axis is moved in its ``DIRECTIONS`` sign. The study's
+    % error is attached where the magnitude is one of the study's.
+    """
+    out = []
+    for dofs, values, table in ((DOFS[:3], displacements_m, DISPLACEMENTS_M), (DOFS[3:], rotations_deg, ROTATIONS_DEG)):
+        for dof in dofs:
+            study = STUDY_ERROR_PERCENT[dof]
+            for v in values:
+                known = study is not None and any(np.isclose(v, table))
+                pct = study[int(np.argmin(np.abs(np.subtract(table, v))))] if known else None
+                out.append(StaticCase(dof, DIRECTIONS[dof] * abs(float(v)), pct))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class VerificationSetup:
+    """The rendered set-up (module docstring). Lengths in metres, angles in degrees.
+
+    ``codec`` "png" writes lossless stills; "h264" also encodes them as a clip, one frame
+    per pose (crf ``crf``), and measures the decoded frames, as from a camera's stream.
+    """
+
+    resolution_wh: tuple[int, int] = (1920, 1080)
+    size_m: float = 0.08
+    distance_m: float = 3.25
+    elevation_deg: float = 32.0
+    azimuth_deg: float = 20.0
+    aim_m: tuple[float, float, float] = (0.5, 0.9, 0.75)
+    light_direction: tuple[float, float, float] = (0.03, -0.17, 0.98)
+    seed: int = 1
+    codec: str = "png"
+    crf: int = 18
+    viewing_side: str = "starboard bow"
+
+    def __post_init__(self) -> None:
+        if self.codec not in ("png", "h264"):
+            raise ValueError(f"codec must be 'png' or 'h264', got {self.codec!r}")
+        object.__setattr__(self, "resolution_wh", tuple(int(v) for v in self.resolution_wh))
+        object.__setattr__(self, "aim_m", tuple(float(v) for v in self.aim_m))
+        object.__setattr__(self, "light_direction", tuple(float(v) for v in self.light_direction))
+
+    def describe(self) -> str:
+        w, h = self.resolution_wh
+        codec = "PNG (lossless)" if self.codec == "png" else f"H.264 crf {self.crf}, one frame per pose"
+        return (f"{w}x{h} {codec}; one {self.size_m * 1000:.0f} mm cube alone; camera {self.distance_m:g} m away, "
+                f"{self.elevation_deg:g} deg up, {self.azimuth_deg:g} deg off +x towards -y; render seed {self.seed}")
+
+
+def verification_scene(setup: VerificationSetup) -> Scene:
+    """``single_cube_scene`` with the camera aimed at ``setup.aim_m`` and the light from ``light_direction``."""
+    scene = single_cube_scene(setup.resolution_wh, setup.size_m, setup.distance_m, setup.elevation_deg,
+                              setup.azimuth_deg)
+    el, az = np.radians(setup.elevation_deg), np.radians(setup.azimuth_deg)
+    eye = setup.distance_m * np.array([np.cos(el) * np.cos(az), -np.cos(el) * np.sin(az), np.sin(el)])
+    lighting = replace(scene.lighting, direction_earth=setup.light_direction)
+    return replace(scene, T_cam_from_earth=look_at(eye, np.array(setup.aim_m)), lighting=lighting)
+
+
+def in_frame(scene: Scene, poses) -> np.ndarray:
+    """(N,) bool: every target point of the pose projects inside the image (poses (N, 6), m and deg)."""
+    w, h = scene.camera.image_size_wh
+    out = []
+    for T in T_earth_from_vessel(np.asarray(poses, dtype=float).reshape(-1, 6)):
+        xy = truth_points(scene, T).xy_px
+        out.append(bool(np.all((xy >= 0) & (xy <= [w - 1, h - 1]))))
+    return np.array(out, dtype=bool)
+
+
+@dataclass(frozen=True)
+class ImageResult:
+    """One image measured by one solver: ``status`` "ok" with a pose, or why not (``reason``)."""
+
+    status: str
+    T_cam_from_vessel: np.ndarray | None = None
+    n_points: int = 0
+    rms_px: float = float("nan")
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        if (self.status == "ok") != (self.T_cam_from_vessel is not None):
+            raise ValueError("an ok image result has a pose and a failed one has none")
+
+
+def measure_image(image: np.ndarray | None, camera: CameraModel, vessel, solvers: dict[str, SolverConfig],
+                  detect: DetectConfig) -> dict[str, ImageResult]:
+    """Measure one image on its own with each solver: unaided detection, then tracker initialisation.
+
+    ``solvers`` maps a label to a :class:`SolverConfig`; ``image`` None (undecodable) fails every solver.
+    """
+    if image is None:
+        return {label: ImageResult("decode_error", reason="the frame could not be decoded") for label in solvers}
+    try:
+        found = detect_vessel(image, camera, vessel, detect)
+    except TrackingError as err:
+        return {label: ImageResult("refused", reason=f"detection: {err}") for label in solvers}
+    out = {}
+    for label, solver in solvers.items():
+        try:
+            m = VesselTracker(camera, vessel, TrackerConfig(solver=solver)).initialise(image, found.targets)
+        except TrackingError as err:
+            out[label] = ImageResult("lost", reason=f"tracker: {err}")
+            continue
+        if m.status != "ok":
+            out[label] = ImageResult(m.status, None, m.n_points, m.rms_px, f"{label}: {m.status}")
+        else:
+            out[label] = ImageResult("ok", m.T_cam_from_vessel, m.n_points, m.rms_px)
+    return out
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """One static test's outcome. ``measured`` (6,) in m and deg, None when the test failed."""
+
+    case: StaticCase
+    status: str
+    measured: np.ndarray | None
+    in_frame: bool = True
+    n_points: int = 0
+    rms_px: float = float("nan")
+    reason: str = ""
+
+    @property
+    def error(self) -> float | None:
+        """Measured minus true value on the moved axis, m or deg."""
+        return None if self.measured is None else float(self.measured[self.case.axis] - self.case.true_value)
+
+    @property
+    def error_percent(self) -> float | None:
+        e = self.error
+        return None if e is None else 100.0 * abs(e) / abs(self.case.true_value)
+
+    def crosstalk(self) -> tuple[float, float] | tuple[None, None]:
+        """Largest spurious translation (m) and rotation (deg) on the five other axes."""
+        if self.measured is None:
+            return None, None
+        spurious = np.abs(self.measured.copy())
+        spurious[self.case.axis] = 0.0
+        return float(spurious[:3].max()), float(spurious[3:].max())
+
+
+def case_results(cases, results: list[ImageResult], frames_in_view=None) -> list[CaseResult]:
+    """Each case's outcome from the image results: ``results[0]`` is the reference image, then one per case."""
+    cases = list(cases)
+    if len(results) != len(cases) + 1:
+        raise ValueError(f"need the reference and one result per case: {len(cases) + 1}, got {len(results)}")
+    view = np.ones(len(cases) + 1, bool) if frames_in_view is None else np.asarray(frames_in_view, bool)
+    ref = results[0]
+    out = []
+    for case, res, seen in zip(cases, results[1:], view[1:]):
+        if ref.status != "ok":
+            out.append(CaseResult(case, "no_reference", None, bool(seen), reason=f"reference image: {ref.reason}"))
+        elif res.status != "ok":
+            out.append(CaseResult(case, res.status, None, bool(seen), res.n_points, res.rms_px, res.reason))
+        else:
+            m = motions_from_poses(res.T_cam_from_vessel[None], ref.T_cam_from_vessel)[0]
+            out.append(CaseResult(case, "ok", m, bool(seen), res.n_points, res.rms_px))
+    return out
+
+
+@dataclass(frozen=True)
+class SolverReport:
+    """One solver's run over the static tests."""
+
+    label: str
+    reference: ImageResult
+    cases: tuple[CaseResult, ...] = field(default_factory=tuple)
+    #: The reference image's own pose error against the renderer's truth (6,), m and deg.
+    reference_error: np.ndarray | None = None
+
+
+def _reference_error(ref: ImageResult, scene: Scene) -> np.ndarray | None:
+    """Measured T_earth_from_vessel of the reference image as motions (its truth is all zero)."""
+    if ref.T_cam_from_vessel is None:
+        return None
+    T_ev = invert_transform(scene.T_cam_from_earth) @ ref.T_cam_from_vessel
+    return motions_from_poses(T_ev[None], np.eye(4))[0]
+
+
+def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: Path) -> list[np.ndarray | None]:
+    """Render (or re-use) the images and return them greyscale, decoded from the clip for "h264"."""
+    stamp = folder / "bench-params.json"
+    params = {**asdict(setup), "poses": poses.tolist()}
+    if not (stamp.exists() and json.loads(stamp.read_text()) == json.loads(json.dumps(params))):
+        for old in folder.glob("image_*.png"):  # a longer earlier run would leave extra images
+            old.unlink()
+        render_static(scene, poses, folder, RenderOptions(seed=setup.seed))
+        if setup.codec == "h264":
+            with H264Writer(folder / "video.mp4", setup.resolution_wh, Fraction(1), setup.crf) as video:
+                for k in range(poses.shape[0]):
+                    video.write(cv2.cvtColor(cv2.imread(str(folder / f"image_{k:04d}.png")), cv2.COLOR_BGR2RGB))
+        stamp.write_text(json.dumps(params))
+    from ..ingest.sources import open_source
+
+    spec, fps = (folder / "video.mp4", None) if setup.codec == "h264" else (folder / "image_*.png", 1.0)
+    with open_source(spec, fps) as src:
+        return [frame.image for frame in src]
+
+
+def run_verification(setup: VerificationSetup, folder, solvers: dict[str, SolverConfig],
+                     cases=None) -> list[SolverReport]:
+    """Render the reference and every case's pose, measure each image, and compare with the truth.
+
+    Parameters
+    ----------
+    setup : VerificationSetup
+    folder : str or Path
+        Where the images are rendered (re-used when the set-up and poses match).
+    solvers : dict of str -> SolverConfig
+        Label -> solver; every image is measured with each.
+    cases : sequence of StaticCase, optional
+        Defaults to :func:`static_cases` (the study's 24 tests).
+    """
+    cases = static_cases() if cases is None else tuple(cases)
+    scene = verification_scene(setup)
+    poses = np.vstack([np.zeros((1, 6))] + [c.pose[None] for c in cases])
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    images = _render(setup, scene, poses, folder)
+    if len(images) != poses.shape[0]:
+        raise RuntimeError(f"{folder}: rendered {poses.shape[0]} poses but read back {len(images)} images")
+    detect = DetectConfig(labelling=LabellingConfig(viewing_side=setup.viewing_side, max_tilt_deg=_MAX_TILT_DEG))
+    per_image = [measure_image(img, scene.camera, scene.vessel, solvers, detect) for img in images]
+    view = in_frame(scene, poses)
+    reports = []
+    for label in solvers:
+        results = [r[label] for r in per_image]
+        reports.append(SolverReport(label, results[0], tuple(case_results(cases, results, view)),
+                                    _reference_error(results[0], scene)))
+    return reports
+
+
+def _fmt(v: float | None, rotation: bool) -> str:
+    """A signed value (m or deg) in mm or deg."""
+    if v is None:
+        return "-"
+    return f"{v:+.3f} deg" if rotation else f"{v * 1000:+.3f} mm"
+
+
+def _row(r: CaseResult) -> str:
+    c, rot = r.case, r.case.is_rotation
+    true = f"{c.true_value:+.0f} deg" if rot else f"{c.true_value * 1000:+.0f} mm"
+    study = "–" if c.study_percent is None else f"{c.study_percent:.2f}"
+    status = r.status if r.in_frame else f"{r.status} (cube leaves the frame)"
+    if r.measured is None:
+        return f"{c.dof:<6}{true:>10}  {'FAILED':>13}  {'-':>13}{'-':>9}{study:>8}  {'-':>21}{'-':>5}{'-':>8}  {status}"
+    xt_m, xt_deg = r.crosstalk()
+    meas = _fmt(float(r.measured[c.axis]), rot)
+    xt = f"{xt_m * 1000:.3f} mm {xt_deg:.3f} deg"
+    return (f"{c.dof:<6}{true:>10}  {meas:>13}  {_fmt(r.error, rot):>13}{r.error_percent:>9.3f}{study:>8}  "
+            f"{xt:>21}{r.n_points:>5}{r.rms_px:>8.3f}  {status}")
+
+
+def _targets(report: SolverReport) -> list[str]:
+    """Issue 4's static-test targets against this run; failed rows count as not met."""
+    at10 = [r for r in report.cases if not r.case.is_rotation and np.isclose(abs(r.case.true_value), 0.010)]
+    big = [r for r in report.cases if not r.case.is_rotation and abs(r.case.true_value) >= 0.150 - 1e-12]
+    rot = [r for r in report.cases if r.case.is_rotation]
+    lines = []
+    for name, rows, worst, limit, unit in (
+        ("|error| at 10 mm", at10, lambda r: abs(r.error) * 1000, TARGET_MM_AT_10MM, "mm"),
+        ("error from 150 mm up", big, lambda r: r.error_percent, TARGET_PERCENT_FROM_150MM, "%"),
+        ("|error| of rotations", rot, lambda r: abs(r.error), TARGET_DEG, "deg"),
+    ):
+        if not rows:
+            continue
+        ok = [worst(r) for r in rows if r.measured is not None]
+        failed = len(rows) - len(ok)
+        verdict = "met" if ok and not failed and max(ok) <= limit else "NOT met"
+        got = f"worst {max(ok):.3f} {unit}" if ok else "no measurement"
+        lines.append(f"  target {name} <= {limit:g} {unit}: {got} over {len(ok)} rows"
+                     f"{f', {failed} failed' if failed else ''} -> {verdict}")
+    return lines
+
+
+def format_report(reports: list[SolverReport], setup: VerificationSetup) -> str:
+    """The tables (one per solver): measured value, error, % error beside the study's, cross-talk."""
+    head = (f"{'dof':<6}{'true':>10}  {'measured':>13}  {'error':>13}{'error %':>9}{'study %':>8}  "
+            f"{'cross-talk (others)':>21}{'pts':>5}{'rms px':>8}  status")
+    lines = [f"bench verification (the study's static tests): {setup.describe()}",
+             f"each image measured on its own: unaided detection (viewing side {setup.viewing_side!r}) -> "
+             "edge-fitted corners -> pose; motions relative to the reference image"]
+    for rep in reports:
+        ref = rep.reference
+        ref_text = (f"ok, {ref.n_points} points, rms {ref.rms_px:.3f} px" if ref.status == "ok"
+                    else f"{ref.status}: {ref.reason}")
+        lines += ["", f"solver {rep.label}; reference image: {ref_text}"]
+        if rep.reference_error is not None:
+            e = rep.reference_error
+            lines.append(f"  reference image's own error vs truth (cancels in part): {e[0] * 1000:+.2f} "
+                         f"{e[1] * 1000:+.2f} {e[2] * 1000:+.2f} mm, {e[3]:+.3f} {e[4]:+.3f} {e[5]:+.3f} deg")
+        lines += [head, "-" * len(head)]
+        lines += [_row(r) for r in rep.cases]
+        reasons = sorted({f"{r.case.dof} {r.case.true_value:+g}: {r.reason}" for r in rep.cases if r.measured is None})
+        lines += [f"  failed: {text[:160]}" for text in reasons]
+        lines += _targets(rep)
+    return "\n".join(lines)

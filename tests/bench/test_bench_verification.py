@@ -1,0 +1,142 @@
+"""`bench verification` (the study's static tests) on a few poses, against the renderer's truth.
+
+The full 1080p run is the command itself; here a close camera at 960x540 keeps the cube
+large enough while the file stays fast. The truth is what the renderer drew (its
+truth.csv), and the study's figures are the ones quoted in issue 4.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from vesselmotion.bench.verification import (
+    CaseResult,
+    ImageResult,
+    SolverReport,
+    StaticCase,
+    VerificationSetup,
+    case_results,
+    format_report,
+    in_frame,
+    measure_image,
+    run_verification,
+    static_cases,
+    verification_scene,
+)
+from vesselmotion.cli import main
+from vesselmotion.formats.motions import read_motions
+from vesselmotion.synth.presets import single_cube_scene
+from vesselmotion.vision.detect_cuboid import DetectConfig, LabellingConfig
+from vesselmotion.vision.pose import SolverConfig
+
+SOLVERS = {"sqpnp": SolverConfig(method="sqpnp"), "posit": SolverConfig(method="posit", refine=False)}
+#: A close camera aimed at the cube: only small moves are rendered here.
+SMALL = VerificationSetup(resolution_wh=(960, 540), distance_m=1.2, aim_m=(0.0, 0.0, 0.0), seed=3)
+
+
+def test_the_cases_are_the_studys_tables():
+    cases = static_cases()
+    assert len(cases) == 3 * 5 + 3 * 3
+    surge = [c for c in cases if c.dof == "surge"]
+    assert [abs(c.true_value) for c in surge] == pytest.approx([0.010, 0.050, 0.150, 0.500, 1.500])
+    assert [c.study_percent for c in surge] == [9.80, 4.90, 0.95, 0.28, 0.50]
+    assert [c.study_percent for c in cases if c.dof == "heave"] == [50.10, 8.26, 1.03, 0.04, 0.21]
+    assert all(c.study_percent is None for c in cases if c.dof == "sway")
+    assert [c.study_percent for c in cases if c.dof == "pitch"] == [3.00, 1.23, 0.18]
+    yaw = [c for c in cases if c.dof == "yaw"]
+    assert [abs(c.true_value) for c in yaw] == [15.0, 30.0, 45.0]
+    assert all(np.count_nonzero(c.pose) == 1 for c in cases)
+    assert static_cases((), ()) == ()
+    assert static_cases((0.02,), ())[0].study_percent is None  # not one of the study's magnitudes
+
+
+def test_the_bench_camera_keeps_the_cube_in_view_where_the_plain_scene_does_not():
+    poses = np.vstack([np.zeros(6)] + [c.pose for c in static_cases()])
+    assert in_frame(verification_scene(VerificationSetup()), poses).all()
+    # single_cube_scene aims at the cube from 3 m: lifted by 1.5 m it leaves the 1080p frame.
+    lifted = np.array([[0, 0, 0, 0, 0, 0], [0, 0, 1.5, 0, 0, 0]], float)
+    assert in_frame(single_cube_scene((1920, 1080)), lifted).tolist() == [True, False]
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("verification")
+    cases = [StaticCase("surge", -0.050, 4.90), StaticCase("yaw", 15.0, 0.40)]
+    return folder, cases, run_verification(SMALL, folder, SOLVERS, cases)
+
+
+def test_a_few_poses_are_measured_close_to_the_renderers_truth(small_run):
+    folder, cases, reports = small_run
+    truth = read_motions(folder / "truth.csv").motions
+    assert truth.shape == (3, 6)
+    assert np.allclose(truth[0], 0) and np.allclose(truth[1:], [c.pose for c in cases])
+    assert [r.label for r in reports] == list(SOLVERS)
+    for rep in reports:
+        assert rep.reference.status == "ok" and rep.reference_error is not None
+        assert [r.case for r in rep.cases] == cases
+        for r, true in zip(rep.cases, truth[1:]):
+            assert r.status == "ok" and r.in_frame and r.n_points >= 6
+            err = r.measured - true
+            assert np.all(np.abs(err[:3]) < 0.005) and np.all(np.abs(err[3:]) < 0.5), (rep.label, err)
+            assert r.error == pytest.approx(err[r.case.axis])
+            assert r.error_percent == pytest.approx(100 * abs(err[r.case.axis]) / abs(r.case.true_value))
+            xt_m, xt_deg = r.crosstalk()
+            others = np.delete(np.abs(r.measured), r.case.axis)
+            assert max(xt_m, xt_deg) in others and xt_m < 0.005 and xt_deg < 0.5
+
+
+def test_the_table_prints_both_solvers_beside_the_study(small_run):
+    _, _, reports = small_run
+    text = format_report(reports, SMALL)
+    assert "solver sqpnp" in text and "solver posit" in text
+    rows = [line for line in text.splitlines() if line.startswith(("surge", "yaw"))]
+    assert len(rows) == 4 and all(line.endswith("ok") for line in rows)
+    assert all("4.90" in line for line in rows if line.startswith("surge"))
+    assert all("0.40" in line for line in rows if line.startswith("yaw"))
+    assert "target |error| of rotations <= 0.05 deg" in text
+
+
+def test_a_refused_detection_is_a_failed_row_never_a_number():
+    scene = verification_scene(SMALL)
+    blank = np.full((540, 960), 90, np.uint8)
+    detect = DetectConfig(labelling=LabellingConfig(viewing_side="starboard bow"))
+    results = measure_image(blank, scene.camera, scene.vessel, SOLVERS, detect)
+    assert {r.status for r in results.values()} == {"refused"}
+    assert all(r.T_cam_from_vessel is None and "no cube found" in r.reason for r in results.values())
+    assert measure_image(None, scene.camera, scene.vessel, SOLVERS, detect)["sqpnp"].status == "decode_error"
+
+    case = StaticCase("heave", 0.010, 50.10)
+    ref = ImageResult("ok", np.eye(4), 7, 0.1)
+    (row,) = case_results([case], [ref, results["sqpnp"]])
+    assert row.measured is None and row.error is None and row.error_percent is None
+    assert row.crosstalk() == (None, None)
+    (orphan,) = case_results([case], [results["sqpnp"], ref])  # no reference: nothing is measured
+    assert orphan.status == "no_reference" and orphan.measured is None
+    text = format_report([SolverReport("sqpnp", ref, (row,))], SMALL)
+    line = next(s for s in text.splitlines() if s.startswith("heave"))
+    assert "FAILED" in line and "refused" in line and "mm" not in line.split("+10 mm", 1)[1]
+    assert "0 rows, 1 failed -> NOT met" in text
+
+
+def test_no_cases_give_an_empty_table():
+    ref = ImageResult("ok", np.eye(4), 7, 0.1)
+    assert case_results([], [ref]) == []
+    with pytest.raises(ValueError, match="one result per case"):
+        case_results([StaticCase("yaw", 15.0)], [ref])
+    text = format_report([SolverReport("sqpnp", ref, ())], SMALL)
+    assert "target" not in text and "solver sqpnp" in text
+
+
+def test_the_command_is_registered():
+    out = CliRunner().invoke(main, ["bench", "verification", "--help"])
+    assert out.exit_code == 0 and "static tests" in out.output
+
+
+def test_case_results_report_the_largest_cross_talk():
+    case = StaticCase("pitch", 30.0)
+    measured = np.array([0.001, -0.003, 0.0005, 0.02, 30.1, -0.04])
+    r = CaseResult(case, "ok", measured)
+    assert r.error == pytest.approx(0.1) and r.error_percent == pytest.approx(0.1 / 30 * 100)
+    assert r.crosstalk() == pytest.approx((0.003, 0.04))
