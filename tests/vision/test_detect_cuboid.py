@@ -258,3 +258,32 @@ def test_detection_in_video_seeds_as_well_as_a_click(clip, k):
         seed = read_seed(clip.folder / "seed.json")
         clicked = VesselTracker(clip.camera, clip.vessel).initialise(img, seed.targets)
         assert _pose_errors(m.T_cam_from_vessel, clicked.T_cam_from_vessel)[0] < 0.2
+
+
+def test_lone_cube_seen_along_its_diagonal_is_refused_not_mislabelled(tmp_path):
+    # Regression: with the camera near the cube's diagonal, "starboard bow" cannot tell a
+    # yaw of +45 deg from one of -45 deg (a cube is 4-fold symmetric about z); the detector
+    # once picked one by noise and reported it. It must refuse or be right.
+    from vesselmotion.errors import TrackingError as _TE
+    from vesselmotion.formats.camera import read_camera as _rc
+    from vesselmotion.formats.vessel import read_vessel as _rv
+    from vesselmotion.synth.presets import single_cube_scene as _scene
+    from vesselmotion.synth.writer import render_static as _render
+    from vesselmotion.vision.detect_cuboid import DetectConfig as _DC, detect_vessel as _detect
+    from vesselmotion.vision.labelling import LabellingConfig as _LC
+
+    poses = np.array([[0, 0, 0, 0, 0, 45.0], [0, 0, 0, 0, 0, -45.0], [0, 0, 0, 45.0, 0, 0]])
+    _render(_scene((1280, 720)), poses, tmp_path)
+    cam, vessel = _rc(tmp_path / "camera.json"), _rv(tmp_path / "vessel.json")
+    truth = np.load(tmp_path / "truth_points.npz")
+    key = {(t, p): i for i, (t, p) in enumerate(zip(truth["targets"], truth["points"]))}
+    cfg = _DC(labelling=_LC(viewing_side="starboard bow", max_tilt_deg=60))
+    for k in range(len(poses)):
+        img = cv2.imread(str(tmp_path / f"image_{k:04d}.png"), cv2.IMREAD_GRAYSCALE)
+        try:
+            det = _detect(img, cam, vessel, cfg)
+        except _TE:
+            continue
+        for t, pts in det.targets.items():
+            for p, xy in pts.items():
+                assert np.linalg.norm(xy - truth["xy_px"][k, key[(t, p)]]) < 2.0

@@ -224,7 +224,12 @@ class _Search:
             if not set(self.labellings[ci][li].faces) <= seen:
                 return False
         eye = -hyp.R.T @ hyp.t  # the camera centre in vessel axes
-        return all(eye[VIEWING_SIDES[w][0]] * VIEWING_SIDES[w][1] > 0 for w in self.config.viewing_side)
+        # A declared side rules a hypothesis out only when it puts the camera clearly on the
+        # other side (beyond 10 degrees): near the boundary (a lone cube seen along its
+        # diagonal) both labellings survive, and the ratio test then refuses instead of
+        # letting noise pick one.
+        margin = np.sin(np.radians(10.0)) * float(np.hypot(eye[0], eye[1]))
+        return all(eye[VIEWING_SIDES[w][0]] * VIEWING_SIDES[w][1] > -margin for w in self.config.viewing_side)
 
     def _rivals(self, a: Hypothesis, b: Hypothesis) -> bool:
         """True when a and b put some corner of their targets in clearly different places."""
