@@ -81,6 +81,19 @@ services:
       start_period: 30s
       retries: 3
 
+  streams:
+    # Live camera streams (RTSP / MJPEG): each stream is held by one of these processes
+    # through a lease in Redis, so several may run; they resume every live stream on start.
+    <<: *app
+    command: ["vesselmotion", "streams", "run"]
+    healthcheck:
+      # No port to ask: healthy while the 'vesselmotion streams run' process is alive.
+      test: ["CMD", "python", "-c", "import os,sys; sys.exit(0 if any(b'streams' in open('/proc/%s/cmdline' % p, 'rb').read() for p in os.listdir('/proc') if p.isdigit()) else 1)"]
+      interval: 30s
+      timeout: 10s
+      start_period: 30s
+      retries: 3
+
 volumes:
   pgdata:
   redisdata:

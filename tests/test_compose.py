@@ -42,8 +42,8 @@ def _command(service: str) -> list[str]:
     return shlex.split(command) if isinstance(command, str) else list(command)
 
 
-def test_the_four_services_exist_with_healthchecks() -> None:
-    assert set(SERVICES) == {"postgres", "redis", "api", "worker"}
+def test_the_services_exist_with_healthchecks() -> None:
+    assert set(SERVICES) == {"postgres", "redis", "api", "worker", "streams"}
     for name, service in SERVICES.items():
         assert service.get("healthcheck", {}).get("test"), f"{name} has no healthcheck"
 

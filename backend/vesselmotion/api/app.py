@@ -22,6 +22,8 @@ from ..settings import Settings, load_settings, redact_url
 from ..workers.celery_app import create_celery
 from .errors import install_error_handlers
 from .routers import health
+from .routers import jobs, recordings
+from .routers import live, streams
 
 __all__ = ["create_app", "frontend_dir"]
 
@@ -75,6 +77,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     _limit_uploads(app, settings.max_upload_bytes)
     app.include_router(health.router)
+    app.include_router(recordings.router)
+    app.include_router(jobs.router)
+    app.include_router(streams.router)
+    app.include_router(live.router)
     static = frontend_dir()
     if static is not None:
         # Mounted last: API routes take precedence over files.

@@ -34,3 +34,4 @@ from . import calibrate as _calibrate  # noqa: E402,F401
 from . import process as _process  # noqa: E402,F401
 from . import bench as _bench  # noqa: E402,F401
 from . import synth as _synth  # noqa: E402,F401
+from . import streams as _streams  # noqa: E402,F401

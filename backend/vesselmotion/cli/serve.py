@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from . import main
@@ -13,7 +15,8 @@ __all__ = ["serve", "db"]
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to listen on.")
 @click.option("--port", default=8000, show_default=True, type=click.IntRange(1, 65535))
 @click.option("--with-worker", is_flag=True,
-              help="Also run one Celery worker process; both stop on Ctrl-C.")
+              help="Also run one Celery worker process (and, when VM_REDIS_URL is set, one live-stream "
+                   "process; without Redis the streams run inside this server); all stop on Ctrl-C.")
 @click.option("--worker-concurrency", default=1, show_default=True, type=click.IntRange(1),
               help="Task processes of that worker.")
 def serve(host: str, port: int, with_worker: bool, worker_concurrency: int) -> None:
@@ -26,16 +29,21 @@ def serve(host: str, port: int, with_worker: bool, worker_concurrency: int) -> N
 
     settings = load_settings()  # a bad value stops here, as one line
     app = create_app(settings)
-    supervisor = WorkerSupervisor(worker_command(worker_concurrency)) if with_worker else None
-    if supervisor is not None:
-        supervisor.start()
-        click.echo(f"celery worker started (pid {supervisor.pid})", err=True)
+    children = []
+    if with_worker:
+        children.append(("celery worker", WorkerSupervisor(worker_command(worker_concurrency))))
+        if settings.redis_url:
+            streams = [sys.executable, "-m", "vesselmotion.cli", "streams", "run"]
+            children.append(("stream manager", WorkerSupervisor(streams)))
+    for name, child in children:
+        child.start()
+        click.echo(f"{name} started (pid {child.pid})", err=True)
     try:
         uvicorn.run(app, host=host, port=port, log_level="info")
     finally:
-        if supervisor is not None:
-            click.echo("stopping the worker...", err=True)
-            supervisor.stop()
+        for name, child in reversed(children):
+            click.echo(f"stopping the {name}...", err=True)
+            child.stop()
 
 
 @main.group()

@@ -22,7 +22,7 @@ from ..settings import Settings, SettingsError, load_settings
 
 __all__ = ["create_celery", "celery_config", "TASK_MODULES"]
 
-TASK_MODULES = ["vesselmotion.workers.tasks"]
+TASK_MODULES = ["vesselmotion.workers.tasks", "vesselmotion.workers.jobs"]
 
 
 def _transport_options(settings: Settings) -> dict[str, Any]:

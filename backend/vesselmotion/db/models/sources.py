@@ -52,7 +52,14 @@ class Source(Base):
 
 
 class ProcessingJob(Base):
-    """One run of the measuring pipeline over a source; counters are frames."""
+    """One run of the measuring pipeline over a source; counters are frames.
+
+    ``config`` is what the job runs with, fixed when it is created (the camera.json and
+    vessel.json documents, seed, viewing side, batch and lease sizes: see
+    ``vesselmotion.workers.job_runner.JobConfig``); ``reference`` the pose every range's
+    motions are measured from, stored by the first worker that starts the job
+    (``vesselmotion.ingest.range_start.ReferencePose.to_dict``).
+    """
 
     __tablename__ = "processing_jobs"
     __table_args__ = (one_of("status", JOB_STATUSES),)
@@ -66,6 +73,8 @@ class ProcessingJob(Base):
     frames_lost: Mapped[int] = mapped_column(default=0, server_default="0")
     fps: Mapped[float | None]
     error: Mapped[str | None] = mapped_column(Text)
+    config: Mapped[dict[str, Any] | None] = mapped_column(JSON(none_as_null=True))
+    reference: Mapped[dict[str, Any] | None] = mapped_column(JSON(none_as_null=True))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     started_at: Mapped[datetime | None]
     finished_at: Mapped[datetime | None]

@@ -5,13 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from collections.abc import Sequence
+
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from ..models import SOURCE_STATUSES, Source
+from ..models import SOURCE_STATUSES, ProcessingJob, Source
+from . import jobs
 
 __all__ = ["SourceSpec", "create_source", "get_source", "list_sources", "set_source_status",
-           "delete_source"]
+           "delete_source", "create_recording"]
 
 
 @dataclass(frozen=True)
@@ -70,3 +73,17 @@ def delete_source(session: Session, source_id: int) -> bool:
     session.delete(source)
     session.flush()
     return True
+
+
+def create_recording(session: Session, spec: SourceSpec, job_config: dict[str, Any],
+                     frames_total: int, bounds: Sequence[tuple[int, int]]
+                     ) -> tuple[Source, ProcessingJob]:
+    """A recording source with its queued processing job cut into ``bounds`` ranges."""
+    if spec.kind != "recording":
+        raise ValueError(f"a recording's kind is 'recording', got {spec.kind!r}")
+    source = create_source(session, spec)
+    job = jobs.create_job(session, source.id, frames_total=frames_total)
+    job.config = dict(job_config)
+    jobs.create_planned_ranges(session, job.id, bounds)
+    session.flush()
+    return source, job

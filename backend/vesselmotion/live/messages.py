@@ -1,0 +1,44 @@
+"""The messages of the live channel (JSON objects; every one has ``type`` and ``source_id``).
+
+- ``sample``: one frame of a live stream: ``t`` (capture time, POSIX seconds UTC),
+  ``frame``, ``surge``, ``sway``, ``heave`` (m), ``roll``, ``pitch``, ``yaw`` (deg),
+  ``rms_px``, ``n_points``, ``status``; motions are ``null`` when ``status`` is not "ok".
+  Kept in the berth's recent window.
+- ``gap``: frames ``first_frame .. first_frame + n_frames - 1`` never arrived between
+  ``t_before`` and ``t_after`` (they are stored as ``no_signal`` rows).
+- ``health``: a stream's figures (see ``StreamHealth``), about once a second.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..ingest.stream_parts import SAMPLE_FIELDS, Gap, Row
+
+__all__ = ["sample_message", "gap_message", "health_message", "sample_key"]
+
+
+def sample_message(source_id: int, berth_id: int, row: Row) -> dict[str, Any]:
+    """The ``sample`` message of a row in SAMPLE_FIELDS order."""
+    fields = dict(zip(SAMPLE_FIELDS, row))
+    fields["t"] = fields.pop("t_s")
+    return {"type": "sample", "source_id": source_id, "berth_id": berth_id, **fields}
+
+
+def gap_message(source_id: int, berth_id: int, gap: Gap) -> dict[str, Any]:
+    """The ``gap`` message of frames that never arrived."""
+    return {"type": "gap", "source_id": source_id, "berth_id": berth_id,
+            "first_frame": gap.first_index, "n_frames": gap.n_frames,
+            "t_before": gap.t_before_s, "t_after": gap.t_after_s}
+
+
+def health_message(source_id: int, berth_id: int, health: dict[str, Any]) -> dict[str, Any]:
+    """The ``health`` message of a stream."""
+    return {"type": "health", "source_id": source_id, "berth_id": berth_id, **health}
+
+
+def sample_key(message: dict[str, Any]) -> tuple[int, int] | None:
+    """``(source_id, frame)`` of a sample message, None for other types."""
+    if message.get("type") != "sample":
+        return None
+    return int(message["source_id"]), int(message["frame"])
