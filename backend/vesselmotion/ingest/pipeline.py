@@ -132,17 +132,21 @@ def _check_size(image: np.ndarray, camera: CameraModel) -> None:
         )
 
 
-def series_from_records(records: list[FrameRecord], reference: Reference | None = None,
+def series_from_records(records: list[FrameRecord], reference: Reference | np.ndarray | None = None,
                         meta: dict | None = None) -> MotionSeries:
-    """Six motions of the CoG relative to ``reference`` (default: the first measured frame)."""
+    """Six motions of the CoG relative to ``reference``: a :class:`Reference` (default: the
+    first measured frame) or a fixed reference pose ``T_c_v(t0)`` (4, 4), as the parallel
+    jobs and live streams use so that every part of a source shares one zero."""
     n = len(records)
     T = np.full((n, 4, 4), np.nan)
     for i, r in enumerate(records):
         if r.T_cam_from_vessel is not None and r.status == "ok":
             T[i] = r.T_cam_from_vessel
     t = np.array([r.t_s for r in records], dtype=float)
-    if n and np.isfinite(T[:, 0, 0]).any():
-        motions = motions_from_poses(T, reference or Reference("first"), t_s=t)
+    fixed = reference is not None and not isinstance(reference, Reference)
+    if n and (fixed or np.isfinite(T[:, 0, 0]).any()):
+        ref = np.asarray(reference, dtype=float) if fixed else (reference or Reference("first"))
+        motions = motions_from_poses(T, ref, t_s=t)
     else:
         motions = np.full((n, 6), np.nan)
     return MotionSeries(

@@ -43,14 +43,13 @@ import numpy as np
 
 from ..errors import TrackingError
 from ..formats.seed import Seed
-from ..motion.poses import motions_from_poses
 from ..motion.series import MotionSeries
 from ..targets import Vessel
 from ..vision.camera import CameraModel
 from ..vision.detect_cuboid import DetectConfig, detect_vessel
 from ..vision.tracker import TrackerConfig
 from .frames import Frame
-from .pipeline import STATUS_BEFORE_SEED, FrameRecord, measure_frames
+from .pipeline import STATUS_BEFORE_SEED, FrameRecord, measure_frames, series_from_records
 
 __all__ = ["ReferencePose", "find_reference", "RangeContext", "FrameOpener", "measure_range",
            "viewing_side_from_pose", "targets_from_pose", "series_against_pose"]
@@ -291,18 +290,4 @@ def series_against_pose(records: Sequence[FrameRecord], T_reference,
     The same columns as :func:`~vesselmotion.ingest.pipeline.series_from_records`
     (rms_px NaN and n_points 0 where the frame is not "ok").
     """
-    n = len(records)
-    T = np.full((n, 4, 4), np.nan)
-    for i, r in enumerate(records):
-        if r.T_cam_from_vessel is not None and r.status == "ok":
-            T[i] = r.T_cam_from_vessel
-    ok = [r.status == "ok" for r in records]
-    return MotionSeries(
-        t_s=np.array([r.t_s for r in records], dtype=float),
-        frame=np.array([r.index for r in records], dtype=np.int64),
-        motions=motions_from_poses(T, np.asarray(T_reference, dtype=float)) if n else np.empty((0, 6)),
-        rms_px=np.array([r.rms_px if k else np.nan for r, k in zip(records, ok)], dtype=float),
-        n_points=np.array([r.n_points if k else 0 for r, k in zip(records, ok)], dtype=np.int64),
-        status=tuple(r.status for r in records),
-        meta=dict(meta or {}),
-    )
+    return series_from_records(list(records), np.asarray(T_reference, dtype=float), meta)
