@@ -52,6 +52,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import create_engine, text
 
 from vesselmotion.api.app import create_app
+from vesselmotion.bench.accuracy import ClipFiles
 from vesselmotion.db import migrate
 from vesselmotion.db.repositories import berths, cameras, jobs, vessels
 from vesselmotion.db.session import session_scope
@@ -69,18 +70,9 @@ RUNS = (("1 worker", 1), ("1 worker", 2), ("2 workers", 2), ("1 worker x2", 2)) 
 
 
 @dataclass(frozen=True)
-class Clip:
-    """The rendered clip's files, with a cubes-only vessel and seed next to them."""
-
-    folder: Path
-
-    @property
-    def video(self) -> Path:
-        return self.folder / "video.mp4"
-
-    @property
-    def camera(self) -> Path:
-        return self.folder / "camera.json"
+class Clip(ClipFiles):
+    """The rendered clip's files (as ``vesselmotion synth`` writes them), with a cubes-only
+    vessel and seed next to them."""
 
     @property
     def vessel(self) -> Path:
