@@ -174,9 +174,11 @@ def test_a_killed_then_a_hung_server_leave_gap_rows_and_measurement_resumes(loop
 
     try:
         _wait_for(lambda: ok_count() >= 75, 15, "3 s of measured frames")
+        kill_started = time.time()
         server.kill()
         killed_at = time.time()
         time.sleep(1.5)
+        restarted_at = time.time()
         server.start()
         _wait_for(lambda: ok_count() >= 150, 20, "measurement after the restart")
         server.pause()
@@ -201,8 +203,11 @@ def test_a_killed_then_a_hung_server_leave_gap_rows_and_measurement_resumes(loop
     assert err_m < 0.008 and err_deg < 0.35
 
     # The kill: no_signal rows fill the time the server was away (>= 1.5 s at 25 fps).
+    # The last frame before it may be one already in flight when the server died, so its
+    # arrival is allowed a little after the kill; the first one after it cannot precede the restart.
     gap = sink.gaps[0]
-    assert gap.t_before_s < killed_at < gap.t_after_s and gap.duration_s >= 1.5
+    assert kill_started - 0.5 < gap.t_before_s < killed_at + 0.5
+    assert gap.t_after_s > restarted_at and gap.duration_s >= 1.5
     assert gap.n_frames == round(gap.duration_s * 25) - 1
     no_signal = [r for r in rows if r[10] == "no_signal"]
     assert [r[0] for r in no_signal[:gap.n_frames]] == list(range(gap.first_index, gap.first_index + gap.n_frames))
