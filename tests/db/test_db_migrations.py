@@ -14,6 +14,7 @@ EXPECTED_TABLES = {
     "berths", "cameras", "camera_credentials", "camera_calibrations", "vessels", "targets",
     "sources", "processing_jobs", "job_ranges", "motion_samples", "alarm_rules",
     "alarm_events", "webhook_subscriptions", "webhook_deliveries", "users", "api_keys",
+    "user_sessions", "login_attempts",
 }
 
 
