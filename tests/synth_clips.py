@@ -23,3 +23,15 @@ def small_clip(tmp_path_factory) -> ClipFiles:
     folder = tmp_path_factory.mktemp("small_clip")
     render_clip(default_scene((960, 540)), folder, duration_s=2.0, fps=25.0, options=RenderOptions(seed=3))
     return ClipFiles(folder)
+
+
+@pytest.fixture(scope="session")
+def marker_clip(tmp_path_factory) -> ClipFiles:
+    """The model with three ArUco markers (synth marker_scene) at 1280x720, 2 s at 25 fps, H.264."""
+    from vesselmotion.synth.presets import marker_scene
+    from vesselmotion.synth.render import RenderOptions
+    from vesselmotion.synth.writer import render_clip
+
+    folder = tmp_path_factory.mktemp("marker_clip")
+    render_clip(marker_scene((1280, 720)), folder, duration_s=2.0, fps=25.0, options=RenderOptions(seed=5))
+    return ClipFiles(folder)

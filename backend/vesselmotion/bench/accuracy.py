@@ -76,11 +76,12 @@ class SolverRun:
 
 
 def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple[str, ...] | None = None,
-               viewing_side: str | None = None) -> SolverRun:
+               viewing_side: str | None = None, unaided: bool = False) -> SolverRun:
     """Process the clip with ``solver`` (decoding included) and compare with the truth.
 
     ``targets`` restricts the vessel to the named targets (e.g. the superstructure only);
-    ``viewing_side`` runs unseeded: the cubes are found by the detector in the first frame.
+    ``viewing_side`` runs unseeded: the cubes are found by the detector in the first frame;
+    ``unaided`` runs unseeded without a viewing side (markers name themselves).
     """
     camera = read_camera(clip.camera)
     vessel = read_vessel(clip.vessel)
@@ -91,6 +92,8 @@ def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple
     detect = None
     if viewing_side is not None:
         seed, detect = None, DetectConfig(labelling=LabellingConfig(viewing_side=viewing_side))
+    elif unaided:
+        seed = None
     config = TrackerConfig(solver=solver)
     t0 = time.perf_counter()
     with open_source(clip.video) as src:

@@ -20,14 +20,16 @@ def bench() -> None:
 
 
 def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], seed: int, crf: int,
-                 quiet: bool) -> ClipFiles:
-    from ..synth.presets import default_scene
+                 quiet: bool, scene: str = "vessel") -> ClipFiles:
+    from ..synth.presets import default_scene, marker_scene
     from ..synth.render import RenderOptions
     from ..synth.writer import render_clip
 
     clip = ClipFiles(folder)
     stamp = folder / "bench-params.json"
     params = {"duration_s": duration_s, "resolution": list(resolution), "seed": seed, "crf": crf}
+    if scene != "vessel":
+        params["scene"] = scene
     if clip.complete() and stamp.exists() and json.loads(stamp.read_text()) == params:
         return clip
 
@@ -35,7 +37,8 @@ def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], s
         if not quiet and sys.stderr.isatty():
             sys.stderr.write(f"\rrendering {done}/{total}   ")
 
-    render_clip(default_scene(resolution), folder, duration_s=duration_s, fps=25.0,
+    make_scene = marker_scene if scene == "markers" else default_scene
+    render_clip(make_scene(resolution), folder, duration_s=duration_s, fps=25.0,
                 options=RenderOptions(seed=seed, crf=crf), progress=progress)
     if not quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
@@ -66,8 +69,8 @@ def _resolution(text: str) -> tuple[int, int]:
 def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
     """RMSE against ground truth per DOF and the process rate, on the study-like clip."""
     wh = _resolution(resolution)
-    name = f"clip-{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}-crf{crf}"
-    clip = _render_clip(Path(workdir) / name, duration_s, wh, seed, crf, quiet)
+    clip_name = f"{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}-crf{crf}"
+    clip = _render_clip(Path(workdir) / f"clip-{clip_name}", duration_s, wh, seed, crf, quiet)
     mbit = clip.video.stat().st_size * 8 / duration_s / 1e6
     runs = []
     for name in [s.strip() for s in solvers.split(",") if s.strip()]:
@@ -79,6 +82,9 @@ def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
         runs.append(run_solver(clip, "default, unseeded (detector)", default, viewing_side="starboard"))
         runs.append(run_solver(clip, "default, the two cubes only", default, targets=("cube_fwd", "cube_aft")))
         runs.append(run_solver(clip, "default, superstructure only", default, targets=("bridge",)))
+        markers = _render_clip(Path(workdir) / f"markers-{clip_name}", duration_s, wh, seed, crf, quiet, scene="markers")
+        runs.append(run_solver(markers, "markers clip: 3 ArUco, unaided", default, unaided=True))
+        runs.append(run_solver(markers, "markers clip: 3 ArUco, seeded", default))
     title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264 crf {crf} ({mbit:.1f} Mbit/s), {duration_s:g} s at 25 fps, "
              f"seed {seed}; two 80 mm cubes + meshed bridge, seeded; RMSE vs truth at model scale")
     click.echo(format_table(runs, decode_rate(clip.video), title))

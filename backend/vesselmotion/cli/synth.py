@@ -7,7 +7,7 @@ import sys
 import click
 
 from ..synth.motions import read_poses_csv
-from ..synth.presets import default_scene, single_cube_scene
+from ..synth.presets import default_scene, marker_scene, single_cube_scene
 from ..synth.render import RenderOptions
 from ..synth.writer import ClipSummary, render_clip, render_static
 from . import main
@@ -21,6 +21,10 @@ class _OneLineErrors(click.Command):
             return super().parse_args(ctx, args)
         except click.UsageError as err:
             raise click.ClickException(err.format_message()) from None
+
+
+#: The scenes ``--scene`` offers (presets of vesselmotion.synth.presets).
+_SCENES = {"vessel": default_scene, "markers": marker_scene, "cube": single_cube_scene}
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -60,8 +64,9 @@ def _summary(s: ClipSummary, what: str) -> None:
 @click.option("--crf", type=int, default=18, show_default=True, help="H.264 quality (0-51, lower is better).")
 @click.option("--static", "poses_csv", type=click.Path(dir_okay=False),
               help="CSV of poses (surge,sway,heave [m], roll,pitch,yaw [deg]): one PNG each, no video.")
-@click.option("--scene", "scene_name", type=click.Choice(["vessel", "cube"]), default="vessel",
-              show_default=True, help="The model vessel, or one 80 mm cube alone (static tests).")
+@click.option("--scene", "scene_name", type=click.Choice(sorted(_SCENES)), default="vessel",
+              show_default=True, help="The model vessel with cubes and bridge, the model with three "
+                                      "ArUco markers, or one 80 mm cube alone (static tests).")
 def synth_command(out_dir: str, duration: float, fps: float, resolution: str, seed: int, no_glints: bool,
                   contrast: float, noise: float, blur: float, crf: int, poses_csv: str | None,
                   scene_name: str) -> None:
@@ -69,7 +74,7 @@ def synth_command(out_dir: str, duration: float, fps: float, resolution: str, se
     try:
         options = RenderOptions(seed=seed, glints=not no_glints, contrast=contrast, noise_sigma_dn=noise,
                                 blur_sigma_px=blur, crf=crf)
-        scene = (single_cube_scene if scene_name == "cube" else default_scene)(_resolution(resolution))
+        scene = _SCENES[scene_name](_resolution(resolution))
         if poses_csv is not None:
             summary = render_static(scene, read_poses_csv(poses_csv), out_dir, options, _progress)
             _summary(summary, "images")

@@ -22,6 +22,7 @@ from ..motion.series import MotionSeries
 from ..targets import Vessel
 from ..vision.camera import CameraModel
 from ..vision.detect_cuboid import DetectConfig, detect_vessel
+from ..vision.detect_markers import detect_markers
 from ..vision.tracker import TrackerConfig, VesselTracker
 
 __all__ = ["FrameRecord", "measure_frames", "measure_source", "series_from_records", "prefetched", "STATUS_BEFORE_SEED"]
@@ -66,9 +67,10 @@ def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: 
     """Track the vessel through ``frames`` (objects with index, t_s, image, status).
 
     With a seed the tracker starts at ``seed.frame`` (earlier frames are reported
-    ``before_seed``). Without one, the cuboid targets are found unaided
-    (:func:`~vesselmotion.vision.detect_cuboid.detect_vessel`, configured by ``detect``) in
-    the first decodable frame, which then serves as the seed.
+    ``before_seed``). Without one, the targets are found unaided in the first decodable
+    frame, which then serves as the seed: the vessel's ArUco markers when it has any
+    (:func:`~vesselmotion.vision.detect_markers.detect_markers`), else its cuboids
+    (:func:`~vesselmotion.vision.detect_cuboid.detect_vessel`, configured by ``detect``).
 
     Raises
     ------
@@ -92,7 +94,7 @@ def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: 
                     f"{'undecodable' if fr.index == seed.frame else 'not in the selected range'}"
                 )
             _check_size(fr.image, camera)
-            targets = seed.targets if seed is not None else detect_vessel(fr.image, camera, vessel, detect or DetectConfig()).targets
+            targets = seed.targets if seed is not None else _detect(fr.image, camera, vessel, detect)
             m = tracker.initialise(fr.image, targets)
             started = True
         elif fr.image is None:
@@ -105,6 +107,13 @@ def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: 
     if not started:
         raise TrackingError("the source ended before the seed frame" if seed is not None
                             else "the source has no decodable frame to find the targets in")
+
+
+def _detect(image: np.ndarray, camera: CameraModel, vessel: Vessel, detect: DetectConfig | None) -> dict:
+    """Unaided seed: the vessel's markers when it has any (they name themselves), else its cubes."""
+    if any(t.kind == "aruco" for t in vessel.targets):
+        return detect_markers(image, camera, vessel).targets
+    return detect_vessel(image, camera, vessel, detect or DetectConfig()).targets
 
 
 def measure_source(source: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed | None,

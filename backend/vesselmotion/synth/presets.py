@@ -7,9 +7,10 @@ import numpy as np
 from ..motion.transforms import transform_from
 from ..targets import Target, Vessel, cuboid_corners
 from ..vision.camera import CameraModel
+from .markers import marker_bodies, marker_target
 from .scene import Body, Lighting, Scene, Surface, cuboid_body, prism_body
 
-__all__ = ["study_camera", "look_at", "default_scene", "single_cube_scene"]
+__all__ = ["study_camera", "look_at", "default_scene", "single_cube_scene", "marker_scene"]
 
 #: The camera of the default scenes at 1920x1080; other resolutions scale it.
 REFERENCE_WH = (1920, 1080)
@@ -107,6 +108,25 @@ def default_scene(resolution_wh: tuple[int, int] = REFERENCE_WH) -> Scene:
     bridge, bridge_body = _bridge(deck_z)
     vessel = Vessel("synthetic 1:100 model", (fwd, aft, bridge), scale=100.0)
     bodies = (_hull(2.6, 0.40, deck_z, -0.13), bridge_body, fwd_body, aft_body)
+    T = look_at((2.0, -2.1, 1.35), (0.05, 0.0, 0.10))
+    return Scene(vessel, bodies, study_camera(resolution_wh), T, Surface(level_m=0.0), Lighting())
+
+
+def marker_scene(resolution_wh: tuple[int, int] = REFERENCE_WH, size_m: float = 0.08) -> Scene:
+    """The default scene's model and camera with three ArUco markers instead of cubes and bridge.
+
+    DICT_4X4_50 ids 1, 2, 3, each ``size_m`` (the black square) on an upright white plate
+    standing on the deck: at x = +0.70 m and -0.60 m facing starboard-forward (yaw 30 deg)
+    and at x = +0.05 m facing more forward (yaw 60 deg), so no two markers are coplanar.
+    Marker axes: x along the plate, y up, z out of the marker (roll 90 deg turns +z to -y).
+    """
+    deck_z = 0.10
+    centre_z = deck_z + 0.01 + 0.75 * size_m
+    placements = (("marker_fwd", 1, 0.70, 30.0), ("marker_mid", 2, 0.05, 60.0), ("marker_aft", 3, -0.60, 30.0))
+    targets = tuple(marker_target(name, "DICT_4X4_50", mid, size_m, (x, 0.0, centre_z), (90.0, 0.0, yaw))
+                    for name, mid, x, yaw in placements)
+    bodies = (_hull(2.6, 0.40, deck_z, -0.13),) + tuple(b for t in targets for b in marker_bodies(t))
+    vessel = Vessel("synthetic 1:100 model with ArUco markers", targets, scale=100.0)
     T = look_at((2.0, -2.1, 1.35), (0.05, 0.0, 0.10))
     return Scene(vessel, bodies, study_camera(resolution_wh), T, Surface(level_m=0.0), Lighting())
 

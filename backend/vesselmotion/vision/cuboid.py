@@ -44,11 +44,16 @@ class CuboidView:
 def surface_faces(target: Target) -> tuple[tuple[str, ...], ...]:
     """The faces that can ever be seen, as point-name cycles oriented outwards.
 
-    Cuboids: the 5 faces other than the bottom. Mesh targets: their faces less the
+    Cuboids: the 5 faces other than the bottom. ArUco markers: their front (the black
+    square, whose outer edges are measured). Mesh targets: their faces less the
     downward-facing ones.
     """
     if target.kind == "cuboid":
         return tuple(c for name, (_, c) in CUBOID_FACES.items() if name != "-z")
+    if target.kind == "aruco":
+        # Corners 0..3 run clockwise seen from the front (OpenCV's order): reversed, the
+        # cycle is counter-clockwise seen from outside, i.e. its normal is the marker's +z.
+        return (("0", "3", "2", "1"),)
     if not target.faces:
         return ()
     P = target.points_m

@@ -115,9 +115,9 @@ class VesselTracker:
         self.camera = camera
         self.vessel = vessel
         self.config = config or TrackerConfig()
-        # Targets with known faces (cuboids, meshed superstructures) are measured by their
-        # edges; the others (points without a mesh, markers) are followed by KLT.
-        edged = [t for t in vessel.targets if t.kind == "cuboid" or (t.kind == "points" and t.faces)]
+        # Targets with known faces (cuboids, meshed superstructures, ArUco markers' black
+        # squares) are measured by their edges; points without a mesh are followed by KLT.
+        edged = [t for t in vessel.targets if t.kind in ("cuboid", "aruco") or (t.kind == "points" and t.faces)]
         self._cuboids = [CuboidMeasurer(t, camera) for t in edged]
         self._klt = [KltMeasurer(t, camera) for t in vessel.targets if t not in edged]
         # Tracking always runs on a least-squares pose (a prediction from an unrefined
