@@ -20,6 +20,7 @@ from ..formats.vessel import read_vessel
 from ..ingest.pipeline import measure_source, series_from_records
 from ..ingest.sources import open_source
 from ..motion.series import DOFS
+from ..motion.smoothing import SmootherConfig, smooth_series
 from ..vision.detect_cuboid import DetectConfig
 from ..vision.labelling import LabellingConfig
 from ..vision.pose import SolverConfig
@@ -76,12 +77,14 @@ class SolverRun:
 
 
 def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple[str, ...] | None = None,
-               viewing_side: str | None = None, unaided: bool = False) -> SolverRun:
+               viewing_side: str | None = None, unaided: bool = False,
+               smoother: SmootherConfig | None = None) -> SolverRun:
     """Process the clip with ``solver`` (decoding included) and compare with the truth.
 
     ``targets`` restricts the vessel to the named targets (e.g. the superstructure only);
     ``viewing_side`` runs unseeded: the cubes are found by the detector in the first frame;
-    ``unaided`` runs unseeded without a viewing side (markers name themselves).
+    ``unaided`` runs unseeded without a viewing side (markers name themselves);
+    ``smoother`` compares the RTS-smoothed series instead of the raw one.
     """
     camera = read_camera(clip.camera)
     vessel = read_vessel(clip.vessel)
@@ -100,6 +103,8 @@ def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple
         records = measure_source(src, camera, vessel, seed, config, detect=detect)
     wall = time.perf_counter() - t0
     series = series_from_records(records)
+    if smoother is not None:
+        series = smooth_series(series, smoother)
     truth = read_motions(clip.truth)
     return SolverRun(label, errors_against_truth(series, truth), len(records) / wall)
 

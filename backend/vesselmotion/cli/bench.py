@@ -10,6 +10,7 @@ from pathlib import Path
 import click
 
 from ..bench.accuracy import ClipFiles, decode_rate, format_table, run_solver
+from ..motion.smoothing import SmootherConfig
 from ..vision.pose import DEFAULT_SOLVER, SolverConfig
 from . import main
 
@@ -20,7 +21,7 @@ def bench() -> None:
 
 
 def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], seed: int, crf: int,
-                 quiet: bool, scene: str = "vessel") -> ClipFiles:
+                 quiet: bool, scene: str = "vessel", contrast: float = 1.0) -> ClipFiles:
     from ..synth.presets import default_scene, marker_scene
     from ..synth.render import RenderOptions
     from ..synth.writer import render_clip
@@ -30,6 +31,8 @@ def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], s
     params = {"duration_s": duration_s, "resolution": list(resolution), "seed": seed, "crf": crf}
     if scene != "vessel":
         params["scene"] = scene
+    if contrast != 1.0:
+        params["contrast"] = contrast
     if clip.complete() and stamp.exists() and json.loads(stamp.read_text()) == params:
         return clip
 
@@ -39,7 +42,7 @@ def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], s
 
     make_scene = marker_scene if scene == "markers" else default_scene
     render_clip(make_scene(resolution), folder, duration_s=duration_s, fps=25.0,
-                options=RenderOptions(seed=seed, crf=crf), progress=progress)
+                options=RenderOptions(seed=seed, crf=crf, contrast=contrast), progress=progress)
     if not quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
     stamp.write_text(json.dumps(params))
@@ -82,6 +85,14 @@ def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
         runs.append(run_solver(clip, "default, unseeded (detector)", default, viewing_side="starboard"))
         runs.append(run_solver(clip, "default, the two cubes only", default, targets=("cube_fwd", "cube_aft")))
         runs.append(run_solver(clip, "default, superstructure only", default, targets=("bridge",)))
+        runs.append(run_solver(clip, "default + RTS smoother (6.5 Hz)", default, smoother=SmootherConfig()))
+        hazy = _render_clip(Path(workdir) / f"hazy-{clip_name}", duration_s, wh, seed, crf, quiet, contrast=0.5)
+        runs.append(run_solver(hazy, "low-contrast clip (contrast 0.5)", default))
+        small = (wh[0] * 2 // 3, wh[1] * 2 // 3)
+        if small[0] >= 640:
+            lowres = _render_clip(Path(workdir) / f"clip-{small[0]}x{small[1]}-{duration_s:g}s-seed{seed}-crf{crf}",
+                                  duration_s, small, seed, crf, quiet)
+            runs.append(run_solver(lowres, f"{small[0]}x{small[1]} clip", default))
         markers = _render_clip(Path(workdir) / f"markers-{clip_name}", duration_s, wh, seed, crf, quiet, scene="markers")
         runs.append(run_solver(markers, "markers clip: 3 ArUco, unaided", default, unaided=True))
         runs.append(run_solver(markers, "markers clip: 3 ArUco, seeded", default))
