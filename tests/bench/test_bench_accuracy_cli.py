@@ -8,7 +8,8 @@ from click.testing import CliRunner
 from vesselmotion.cli import main
 
 ROWS = ("sqpnp+lm+weighted, all targets", "posit (the study's), all", "default, unseeded (detector)",
-        "default, the two cubes only", "default, superstructure only", "default + RTS smoother (6.5 Hz)",
+        "default, the two cubes only", "default, superstructure only", "default + model-based edge refinement",
+        "default + RTS smoother (6.5 Hz)",
         "low-contrast clip (contrast 0.5)", "640x360 clip", "markers clip: 3 ArUco, unaided",
         "markers clip: 3 ArUco, seeded")
 

@@ -78,13 +78,14 @@ class SolverRun:
 
 def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple[str, ...] | None = None,
                viewing_side: str | None = None, unaided: bool = False,
-               smoother: SmootherConfig | None = None) -> SolverRun:
+               smoother: SmootherConfig | None = None, model_refine: bool = False) -> SolverRun:
     """Process the clip with ``solver`` (decoding included) and compare with the truth.
 
     ``targets`` restricts the vessel to the named targets (e.g. the superstructure only);
     ``viewing_side`` runs unseeded: the cubes are found by the detector in the first frame;
     ``unaided`` runs unseeded without a viewing side (markers name themselves);
-    ``smoother`` compares the RTS-smoothed series instead of the raw one.
+    ``smoother`` compares the RTS-smoothed series instead of the raw one; ``model_refine``
+    refines each pose on the edge lines (TrackerConfig.model_refine).
     """
     camera = read_camera(clip.camera)
     vessel = read_vessel(clip.vessel)
@@ -97,7 +98,7 @@ def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple
         seed, detect = None, DetectConfig(labelling=LabellingConfig(viewing_side=viewing_side))
     elif unaided:
         seed = None
-    config = TrackerConfig(solver=solver)
+    config = TrackerConfig(solver=solver, model_refine=model_refine)
     t0 = time.perf_counter()
     with open_source(clip.video) as src:
         records = measure_source(src, camera, vessel, seed, config, detect=detect)

@@ -85,6 +85,7 @@ def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
         runs.append(run_solver(clip, "default, unseeded (detector)", default, viewing_side="starboard"))
         runs.append(run_solver(clip, "default, the two cubes only", default, targets=("cube_fwd", "cube_aft")))
         runs.append(run_solver(clip, "default, superstructure only", default, targets=("bridge",)))
+        runs.append(run_solver(clip, "default + model-based edge refinement", default, model_refine=True))
         runs.append(run_solver(clip, "default + RTS smoother (6.5 Hz)", default, smoother=SmootherConfig()))
         hazy = _render_clip(Path(workdir) / f"hazy-{clip_name}", duration_s, wh, seed, crf, quiet, contrast=0.5)
         runs.append(run_solver(hazy, "low-contrast clip (contrast 0.5)", default))

@@ -19,8 +19,9 @@ from ..targets import Target
 from .camera import CameraModel
 from .cuboid import surface_faces, target_view
 from .edges import EdgeSearch, intersect_line_sets, measure_edges
+from .model_refine import EdgeObs
 
-__all__ = ["PointObs", "CuboidMeasurer", "KltMeasurer", "measure_cuboids"]
+__all__ = ["PointObs", "CuboidMeasurer", "KltMeasurer", "measure_cuboids", "measure_cuboid_edges"]
 
 #: Floor on a corner's standard deviation: below it the line-fit statistics are optimistic
 #: (compression makes the errors along an edge correlated). On the H.264 benchmark clips the
@@ -112,20 +113,34 @@ class CuboidMeasurer:
 def measure_cuboids(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_from_vessel,
                     radius_px: float) -> list[PointObs]:
     """Corners of several cuboids of one vessel, all edges measured in one batch."""
+    return measure_cuboid_edges(image, measurers, T_cam_from_vessel, radius_px)[0]
+
+
+def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_from_vessel,
+                         radius_px: float) -> tuple[list[PointObs], list[EdgeObs]]:
+    """:func:`measure_cuboids`, and every measured edge line with its model edge (for
+    :func:`~vesselmotion.vision.model_refine.refine_pose_on_edges`)."""
     if not measurers:
-        return []
+        return [], []
     plans = [m.plan(T_cam_from_vessel) for m in measurers]
     ends = np.concatenate([p[1] for p in plans])
     if ends.shape[0] == 0:
-        return []
+        return [], []
     pol = np.concatenate([p[2] for p in plans])
-    lines = measure_edges(image, measurers[0].camera, ends, EdgeSearch(radius_px=radius_px), pol)
+    search = EdgeSearch(radius_px=radius_px)
+    lines = measure_edges(image, measurers[0].camera, ends, search, pol)
     out: list[PointObs] = []
+    edges: list[EdgeObs] = []
     i = 0
     for m, (view, e, _) in zip(measurers, plans):
-        out.extend(m.corners(view, lines[i:i + len(e)]))
+        mine = lines[i:i + len(e)]
+        out.extend(m.corners(view, mine))
+        P = m.target.points_m
+        edges.extend(EdgeObs(m.target.name, np.array([P[a], P[b]]), ln.normal, ln.offset, ln.sigma_px,
+                             ln.n_points * search.spacing_px)
+                     for (a, b), ln in zip(view.edges, mine) if ln is not None)
         i += len(e)
-    return out
+    return out, edges
 
 
 def _distort(camera: CameraModel, xy_und: np.ndarray) -> np.ndarray:

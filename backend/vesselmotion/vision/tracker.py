@@ -22,7 +22,8 @@ from ..targets import Vessel
 from .camera import CameraModel
 from .joint import refine_pose_weighted
 from .pose import SolverConfig, solve_pose
-from .target_measure import CuboidMeasurer, KltMeasurer, PointObs, measure_cuboids
+from .model_refine import EdgeObs, refine_pose_on_edges
+from .target_measure import CuboidMeasurer, KltMeasurer, PointObs, measure_cuboid_edges
 
 __all__ = ["TrackerConfig", "FrameMeasurement", "VesselTracker"]
 
@@ -55,6 +56,10 @@ class TrackerConfig:
     resample_px : float
         When the solved pose moves the points by more than this from the prediction, the
         edges are measured a second time around the solved pose.
+    model_refine : bool
+        After the corner solve, refine the pose on the measured edge lines themselves
+        (:mod:`~vesselmotion.vision.model_refine`: every visible model edge laid onto its
+        image line, KLT points alongside). Needs ``weighted``.
     """
 
     solver: SolverConfig = field(default_factory=SolverConfig)
@@ -67,6 +72,7 @@ class TrackerConfig:
     outlier_px: float = 1.0
     weighted: bool = True
     resample_px: float = 0.6
+    model_refine: bool = False
 
 
 @dataclass(frozen=True)
@@ -209,14 +215,14 @@ class VesselTracker:
         b = self.camera.project_pose(X, T[:3, :3], T[:3, 3])
         return float(np.max(np.linalg.norm(a - b, axis=1)))
 
-    def _measure(self, image, T, radius) -> list[PointObs]:
-        obs = measure_cuboids(image, self._cuboids, T, radius)
+    def _measure(self, image, T, radius) -> tuple[list[PointObs], list[EdgeObs]]:
+        obs, edges = measure_cuboid_edges(image, self._cuboids, T, radius)
         for k in self._klt:
             obs.extend(k.measure(image, T))
-        return obs
+        return obs, edges
 
     def _measure_and_solve(self, image, T_pred, radius) -> FrameMeasurement:
-        obs = self._measure(image, T_pred, radius)
+        obs, edges = self._measure(image, T_pred, radius)
         if len(obs) < max(self.config.min_points, 4):
             return FrameMeasurement("lost", None, float("nan"), tuple(obs))
         for _ in range(2):
@@ -229,8 +235,22 @@ class VesselTracker:
             if keep.all() or keep.sum() < self.config.min_points:
                 break
             obs = [o for o, k in zip(obs, keep) if k]
+        if self.config.model_refine and self.config.weighted and len(edges) >= 3:
+            R, t, res = self._on_edges(edges, obs, R, t)
         T = _T(R, t)
         return FrameMeasurement("ok", T, float(np.sqrt(np.mean(res**2))), tuple(obs), _per_target_rms(obs, res))
+
+    def _on_edges(self, edges: list[EdgeObs], obs: list[PointObs], R, t):
+        """The corner solve's pose refined on the edge lines; residuals of ``obs`` under it."""
+        edged = {m.target.name for m in self._cuboids}
+        free = [o for o in obs if o.target not in edged]
+        fit = refine_pose_on_edges(
+            edges, self.camera, R, t, points_m=[o.xyz_m for o in free], points_px=[o.xy_px for o in free],
+            points_sigma_px=[o.sigma_px for o in free])
+        X = np.array([o.xyz_m for o in obs])
+        uv = np.array([o.xy_px for o in obs])
+        res = np.linalg.norm(self.camera.project_pose(X, fit.R, fit.t) - uv, axis=1)
+        return fit.R, fit.t, res
 
     def _solve(self, obs, T_pred):
         X = np.array([o.xyz_m for o in obs])
