@@ -11,7 +11,7 @@ ROWS = ("sqpnp+lm+weighted, all targets", "posit (the study's), all", "default, 
         "default, the two cubes only", "default, superstructure only", "default + model-based edge refinement",
         "default + RTS smoother (6.5 Hz)",
         "low-contrast clip (contrast 0.5)", "640x360 clip", "markers clip: 3 ArUco, unaided",
-        "markers clip: 3 ArUco, seeded")
+        "markers clip: 3 ArUco, seeded", "lab recording crf 16 (", "lab recording crf 16, unseeded")
 
 
 @pytest.mark.slow
@@ -23,9 +23,9 @@ def test_the_table_has_every_condition_with_numbers(tmp_path):
     for row in ROWS:
         line = next((ln for ln in lines if ln.startswith(row)), None)
         assert line is not None, f"row {row!r} missing"
-        values = [float(v) for v in re.findall(r"-?\d+\.\d+", line[len(row):])]
+        values = [float(v) for v in re.findall(r"-?\d+\.\d+", line[len(row):].split(")")[-1])]
         # 6 RMSEs, max mm, max deg, fps; a 10-frame clip at half HD is still within a few mm.
         assert len(values) == 9 and all(0 <= v < 20 for v in values[:6]), line
         assert re.search(r"\b10/10\b", line), line
     # The clips are kept for the next run (re-used when their parameters match).
-    assert len(list(tmp_path.glob("*/video.mp4"))) == 4
+    assert len(list(tmp_path.glob("*/video.mp4"))) == 5

@@ -67,9 +67,11 @@ def _resolution(text: str) -> tuple[int, int]:
               help="Where the clip is rendered (re-used when its parameters match).")
 @click.option("--solvers", default=f"{DEFAULT_SOLVER},posit", show_default=True,
               help="Comma-separated solvers to compare (the first is the default's row).")
+@click.option("--lab-crf", type=click.IntRange(0, 51), default=16, show_default=True,
+              help="H.264 quality of the laboratory-recording rows (16: ~34 Mbit/s at 1080p25).")
 @click.option("--quick", is_flag=True, help="Only the solver rows (no unseeded / cubes-only / superstructure-only rows).")
 @click.option("--quiet", is_flag=True)
-def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
+def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick, quiet):
     """RMSE against ground truth per DOF and the process rate, on the study-like clip."""
     wh = _resolution(resolution)
     clip_name = f"{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}-crf{crf}"
@@ -97,6 +99,13 @@ def accuracy(duration_s, resolution, seed, crf, workdir, solvers, quick, quiet):
         markers = _render_clip(Path(workdir) / f"markers-{clip_name}", duration_s, wh, seed, crf, quiet, scene="markers")
         runs.append(run_solver(markers, "markers clip: 3 ArUco, unaided", default, unaided=True))
         runs.append(run_solver(markers, "markers clip: 3 ArUco, seeded", default))
+        # Compression, not noise or glints, limits the precision (see the README): the
+        # same scene recorded at a laboratory's quality.
+        lab = _render_clip(Path(workdir) / f"clip-{wh[0]}x{wh[1]}-{duration_s:g}s-seed{seed}-crf{lab_crf}",
+                           duration_s, wh, seed, lab_crf, quiet)
+        lab_mbit = lab.video.stat().st_size * 8 / duration_s / 1e6
+        runs.append(run_solver(lab, f"lab recording crf {lab_crf} ({lab_mbit:.0f} Mbit/s)", default))
+        runs.append(run_solver(lab, f"lab recording crf {lab_crf}, unseeded", default, viewing_side="starboard"))
     title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264 crf {crf} ({mbit:.1f} Mbit/s), {duration_s:g} s at 25 fps, "
              f"seed {seed}; two 80 mm cubes + meshed bridge, seeded; RMSE vs truth at model scale")
     click.echo(format_table(runs, decode_rate(clip.video), title))
