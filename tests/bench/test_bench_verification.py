@@ -140,3 +140,23 @@ def test_case_results_report_the_largest_cross_talk():
     r = CaseResult(case, "ok", measured)
     assert r.error == pytest.approx(0.1) and r.error_percent == pytest.approx(0.1 / 30 * 100)
     assert r.crosstalk() == pytest.approx((0.003, 0.04))
+
+
+def test_a_still_pose_seen_in_several_frames_is_their_mean_pose():
+    from vesselmotion.bench.verification import ImageResult, mean_result
+    from vesselmotion.motion.rotations import matrix_from_rpy
+
+    def result(x_m, yaw_deg):
+        T = np.eye(4)
+        T[:3, :3] = matrix_from_rpy(np.radians([0.0, 0.0, yaw_deg]))
+        T[:3, 3] = [x_m, 0.0, 3.0]
+        return ImageResult("ok", T, 7, 0.1)
+
+    mean = mean_result([result(0.001, 0.1), result(0.002, 0.2), result(0.003, 0.3)])
+    assert mean.T_cam_from_vessel[:3, 3] == pytest.approx([0.002, 0.0, 3.0])
+    # Hand value: the chordal mean of three rotations about one axis is the middle angle.
+    assert np.degrees(np.arctan2(mean.T_cam_from_vessel[1, 0], mean.T_cam_from_vessel[0, 0])) == pytest.approx(0.2)
+    failed = ImageResult("refused", reason="detection: no cube")
+    assert mean_result([result(0.0, 0.0), failed, failed]).status == "refused"
+    assert "2 of 3 frames failed" in mean_result([result(0.0, 0.0), failed, failed]).reason
+    assert mean_result([result(0.0, 0.0), result(0.0, 0.0), failed]).status == "ok"

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import TrackingError
 from ..motion.poses import motions_from_poses
+from ..motion.rotations import mean_rotation
 from ..motion.series import DOFS
 from ..motion.transforms import invert_transform
 from ..synth.motions import T_earth_from_vessel
@@ -133,6 +134,9 @@ class VerificationSetup:
 
     ``codec`` "png" writes lossless stills; "h264" also encodes them as a clip, one frame
     per pose (crf ``crf``), and measures the decoded frames, as from a camera's stream.
+    ``frames_per_pose`` > 1 renders that many frames of each still pose (each with its own
+    sensor noise, as a short video of the model held still) and measures the mean of their
+    poses; 1 (the default) measures one image per pose, as the study did its photographs.
     """
 
     resolution_wh: tuple[int, int] = (1920, 1080)
@@ -146,18 +150,23 @@ class VerificationSetup:
     codec: str = "png"
     crf: int = 18
     viewing_side: str = "starboard bow"
+    frames_per_pose: int = 1
 
     def __post_init__(self) -> None:
         if self.codec not in ("png", "h264"):
             raise ValueError(f"codec must be 'png' or 'h264', got {self.codec!r}")
+        if int(self.frames_per_pose) < 1:
+            raise ValueError(f"frames_per_pose must be >= 1, got {self.frames_per_pose}")
         object.__setattr__(self, "resolution_wh", tuple(int(v) for v in self.resolution_wh))
         object.__setattr__(self, "aim_m", tuple(float(v) for v in self.aim_m))
         object.__setattr__(self, "light_direction", tuple(float(v) for v in self.light_direction))
 
     def describe(self) -> str:
         w, h = self.resolution_wh
-        codec = "PNG (lossless)" if self.codec == "png" else f"H.264 crf {self.crf}, one frame per pose"
-        return (f"{w}x{h} {codec}; one {self.size_m * 1000:.0f} mm cube alone; camera {self.distance_m:g} m away, "
+        codec = "PNG (lossless)" if self.codec == "png" else f"H.264 crf {self.crf}"
+        per = ("one image per pose" if self.frames_per_pose == 1
+               else f"mean pose of {self.frames_per_pose} frames per pose (still video)")
+        return (f"{w}x{h} {codec}, {per}; one {self.size_m * 1000:.0f} mm cube alone; camera {self.distance_m:g} m away, "
                 f"{self.elevation_deg:g} deg up, {self.azimuth_deg:g} deg off +x towards -y; render seed {self.seed}")
 
 
@@ -220,6 +229,21 @@ def measure_image(image: np.ndarray | None, camera: CameraModel, vessel, solvers
         else:
             out[label] = ImageResult("ok", m.T_cam_from_vessel, m.n_points, m.rms_px)
     return out
+
+
+def mean_result(results: list[ImageResult]) -> ImageResult:
+    """One still pose measured in several frames: the mean of their poses (translation mean,
+    chordal rotation mean). Refused unless more than half of the frames were measured."""
+    ok = [r for r in results if r.status == "ok"]
+    if len(results) == 1:
+        return results[0]
+    if 2 * len(ok) <= len(results):
+        first = next(r for r in results if r.status != "ok")
+        return replace(first, reason=f"{len(results) - len(ok)} of {len(results)} frames failed; first: {first.reason}")
+    T = np.eye(4)
+    T[:3, :3] = mean_rotation(np.array([r.T_cam_from_vessel[:3, :3] for r in ok]))
+    T[:3, 3] = np.mean([r.T_cam_from_vessel[:3, 3] for r in ok], axis=0)
+    return ImageResult("ok", T, int(round(np.mean([r.n_points for r in ok]))), float(np.mean([r.rms_px for r in ok])))
 
 
 @dataclass(frozen=True)
@@ -330,11 +354,14 @@ def run_verification(setup: VerificationSetup, folder, solvers: dict[str, Solver
     poses = np.vstack([np.zeros((1, 6))] + [c.pose[None] for c in cases])
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    images = _render(setup, scene, poses, folder)
-    if len(images) != poses.shape[0]:
-        raise RuntimeError(f"{folder}: rendered {poses.shape[0]} poses but read back {len(images)} images")
+    n = int(setup.frames_per_pose)
+    images = _render(setup, scene, np.repeat(poses, n, axis=0), folder)
+    if len(images) != poses.shape[0] * n:
+        raise RuntimeError(f"{folder}: rendered {poses.shape[0] * n} frames but read back {len(images)} images")
     detect = DetectConfig(labelling=LabellingConfig(viewing_side=setup.viewing_side, max_tilt_deg=_MAX_TILT_DEG))
-    per_image = [measure_image(img, scene.camera, scene.vessel, solvers, detect) for img in images]
+    measured = [measure_image(img, scene.camera, scene.vessel, solvers, detect) for img in images]
+    per_image = [{label: mean_result([m[label] for m in measured[k * n:(k + 1) * n]]) for label in solvers}
+                 for k in range(poses.shape[0])]
     view = in_frame(scene, poses)
     reports = []
     for label in solvers:

@@ -121,15 +121,18 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
               help="Where the images are rendered (re-used when the set-up matches).")
 @click.option("--solvers", default=f"{DEFAULT_SOLVER},posit", show_default=True,
               help="Comma-separated solvers to compare (posit without refinement: the study's).")
-def verification(resolution, seed, codec, crf, workdir, solvers):
-    """The study's static tests (Tables 1-6): one cube displaced and rotated, each image measured on its own."""
+@click.option("--frames-per-pose", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Frames of each still pose, measured as their mean pose (1: one photograph, as the study).")
+def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose):
+    """The study's static tests (Tables 1-6): one cube displaced and rotated, each pose measured on its own."""
     from ..bench.verification import VerificationSetup, format_report, run_verification
 
     wh = _resolution(resolution)
-    setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf)
+    setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf, frames_per_pose=frames_per_pose)
     configs = {}
     for name in [s.strip() for s in solvers.split(",") if s.strip()]:
         label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
         configs[label] = SolverConfig(method=name, refine=name != "posit")
-    folder = Path(workdir) / (f"{wh[0]}x{wh[1]}-seed{seed}-{codec}" + (f"-crf{crf}" if codec == "h264" else ""))
+    folder = Path(workdir) / (f"{wh[0]}x{wh[1]}-seed{seed}-{codec}" + (f"-crf{crf}" if codec == "h264" else "")
+                              + (f"-x{frames_per_pose}" if frames_per_pose > 1 else ""))
     click.echo(format_report(run_verification(setup, folder, configs), setup))
