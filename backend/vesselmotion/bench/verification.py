@@ -420,7 +420,8 @@ def format_report(reports: list[SolverReport], setup: VerificationSetup) -> str:
             f"{'cross-talk (others)':>21}{'pts':>5}{'rms px':>8}  status")
     lines = [f"bench verification (the study's static tests): {setup.describe()}",
              f"each image measured on its own: unaided detection (viewing side {setup.viewing_side!r}) -> "
-             "edge-fitted corners -> pose; motions relative to the reference image"]
+             "edge-fitted corners -> pose" + ("" if setup.frames_per_pose == 1 else " (then each pose's frames averaged)")
+             + "; motions relative to the reference image"]
     for rep in reports:
         ref = rep.reference
         ref_text = (f"ok, {ref.n_points} points, rms {ref.rms_px:.3f} px" if ref.status == "ok"
