@@ -122,7 +122,8 @@ def decode_rate(video: Path) -> float:
 
 def format_table(runs: list[SolverRun], decode_fps: float, title: str) -> str:
     """The benchmark table: RMSE per DOF (mm, deg), worst error, frames, rate."""
-    head = (f"{'run':<30}" + "".join(f"{d + (' mm' if i < 3 else ' deg'):>11}" for i, d in enumerate(DOFS))
+    width = max([30] + [len(r.label) + 1 for r in runs])
+    head = (f"{'run':<{width}}" + "".join(f"{d + (' mm' if i < 3 else ' deg'):>11}" for i, d in enumerate(DOFS))
             + f"{'max mm':>9}{'max deg':>9}{'ok/frames':>11}{'bad':>5}{'fps':>8}")
     lines = [title, head, "-" * len(head)]
     for r in runs:
@@ -130,7 +131,7 @@ def format_table(runs: list[SolverRun], decode_fps: float, title: str) -> str:
         worst_mm = max(e.max_abs[d] for d in DOFS[:3])
         worst_deg = max(e.max_abs[d] for d in DOFS[3:])
         lines.append(
-            f"{r.label:<30}" + "".join(f"{e.rmse[d]:>11.3f}" for d in DOFS)
+            f"{r.label:<{width}}" + "".join(f"{e.rmse[d]:>11.3f}" for d in DOFS)
             + f"{worst_mm:>9.2f}{worst_deg:>9.3f}{f'{e.n_compared}/{e.n_frames}':>11}{e.n_bad:>5}{r.frames_per_s:>8.1f}"
         )
     lines.append(f"decode only (same file, greyscale): {decode_fps:.1f} frames/s")
