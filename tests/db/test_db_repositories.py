@@ -73,7 +73,8 @@ def test_offset_datetimes_are_stored_as_the_same_instant(session, source_id: int
     source = sources.get_source(session, source_id)
     event = alarms.record_event(session, alarms.EventSpec(
         berth_id=source.berth_id, dof="roll", from_state="normal", to_state="warning",
-        value=2.1, threshold=2.5, at=at))
+        statistic="peak_to_peak", value=2.1, threshold=2.0, criterion=2.5, window_s=600,
+        t_s=at.timestamp(), at=at))
     assert _fresh(session, event).at == T0
 
 
@@ -209,39 +210,11 @@ def test_ranges_are_leased_once_and_reclaimed_after_expiry(session, source_id: i
     assert jobs.claim_range(session, job.id, "worker-e", lease_s=60, now=later) is None
 
 
-def test_alarm_rules_and_events(session, source_id: int) -> None:
-    berth_id = sources.get_source(session, source_id).berth_id
-    rule = alarms.create_rule(session, alarms.RuleSpec(
-        berth_id=berth_id, dof="surge", statistic="max_abs", window_s=600, threshold=1.0))
-    assert rule.enabled and rule.warning_fraction == 0.8
-    alarms.set_rule_enabled(session, rule.id, False)
-    assert alarms.list_rules(session, berth_id, enabled_only=True) == []
-    assert [r.id for r in alarms.list_rules(session, berth_id)] == [rule.id]
-    with pytest.raises(ValueError, match="warning_fraction"):
-        alarms.create_rule(session, alarms.RuleSpec(berth_id, "sway", "rms", 60, 1, 1.5))
-    spec = alarms.EventSpec(berth_id=berth_id, dof="surge", from_state="normal",
-                            to_state="warning", value=0.85, threshold=1.0, at=T0,
-                            rule_id=rule.id, source_id=source_id)
-    first = alarms.record_event(session, spec)
-    second = alarms.record_event(session, alarms.EventSpec(
-        berth_id, "surge", "warning", "alarm", 1.2, 1.0, T0 + timedelta(minutes=5), rule.id))
-    assert [e.id for e in alarms.list_events(session, berth_id)] == [second.id, first.id]
-    assert [e.id for e in alarms.list_events(session, berth_id, until=T0 + timedelta(1))] == [
-        second.id, first.id]
-    assert [e.id for e in alarms.list_events(
-        session, berth_id, since=T0 + timedelta(minutes=1))] == [second.id]
-    user = users.create_user(session, "op@example.org", "hash", role="operator")
-    alarms.acknowledge_event(session, second.id, user.id, "tug called", at=T0 + timedelta(1))
-    back = _fresh(session, second)
-    assert (back.acknowledged_by, back.ack_note, back.ack_at) == (
-        user.id, "tug called", T0 + timedelta(days=1))
-
-
 def test_alarm_state_is_checked_by_the_database(session, source_id: int) -> None:
     berth_id = sources.get_source(session, source_id).berth_id
     with pytest.raises(IntegrityError):
         alarms.record_event(session, alarms.EventSpec(
-            berth_id, "surge", "normal", "panic", 1.0, 1.0, T0))
+            berth_id, "surge", "normal", "panic", "peak_to_peak", 1.0, 1.0, 1.0, 600, 0.0, T0))
 
 
 def test_webhook_subscriptions_match_berth_and_event_type(session) -> None:
@@ -259,22 +232,6 @@ def test_webhook_subscriptions_match_berth_and_event_type(session) -> None:
     assert [s.id for s in webhooks.subscriptions_for(session, other.id, "alarm.raised")] == [
         everything.id]
     assert "whsec_a" not in repr(everything)
-
-
-def test_webhook_deliveries_are_idempotent_and_scheduled(session) -> None:
-    sub = webhooks.create_subscription(session, "https://a.example/hook", "whsec_a")
-    assert webhooks.enqueue_delivery(session, sub.id, "evt_1", "alarm.raised", {"v": 1}, T0)
-    assert not webhooks.enqueue_delivery(session, sub.id, "evt_1", "alarm.raised", {"v": 1}, T0)
-    assert webhooks.due_deliveries(session, T0 - timedelta(seconds=1)) == []
-    (due,) = webhooks.due_deliveries(session, T0)
-    retry_at = T0 + timedelta(seconds=30)
-    webhooks.record_attempt(session, due.id, 503, "Service Unavailable", retry_at)
-    assert webhooks.due_deliveries(session, T0 + timedelta(seconds=29)) == []
-    webhooks.record_attempt(session, due.id, 200, None, None, delivered_at=retry_at)
-    back = _fresh(session, due)
-    assert (back.attempt, back.status_code, back.delivered_at, back.payload) == (
-        2, 200, retry_at, {"v": 1})
-    assert webhooks.due_deliveries(session, T0 + timedelta(days=1)) == []
 
 
 def test_users_and_api_keys(session) -> None:

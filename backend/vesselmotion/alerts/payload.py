@@ -18,7 +18,7 @@ An alarm transition (``type`` = ``motion.<new state>``)::
         "state": "alarm",
         "previous_state": "warning",
         "time": "2026-05-09T07:35:25.000Z",
-        "dashboard_url": "https://vm.example.org/berths/3"
+        "dashboard_url": "https://vm.example.org/#/berths/3"
       }
     }
 

@@ -7,6 +7,11 @@
 - ``gap``: frames ``first_frame .. first_frame + n_frames - 1`` never arrived between
   ``t_before`` and ``t_after`` (they are stored as ``no_signal`` rows).
 - ``health``: a stream's figures (see ``StreamHealth``), about once a second.
+- ``alarm``: a berth's alarm state changed for one DOF (``kind`` = ``transition``) or an
+  operator acknowledged it (``kind`` = ``acknowledged``): ``event_id``, ``dof``,
+  ``from_state``, ``to_state``, ``statistic``, ``value``, ``threshold``, ``criterion``
+  (prototype m or deg, ``unit``; value and threshold ``null`` for no_data), ``window_s``,
+  ``t`` (POSIX seconds), ``at`` (ISO 8601 UTC), ``ack_by``, ``ack_at``, ``ack_note``.
 """
 
 from __future__ import annotations
@@ -14,8 +19,9 @@ from __future__ import annotations
 from typing import Any
 
 from ..ingest.stream_parts import SAMPLE_FIELDS, Gap, Row
+from ..motion.series import DOF_UNITS
 
-__all__ = ["sample_message", "gap_message", "health_message", "sample_key"]
+__all__ = ["sample_message", "gap_message", "health_message", "alarm_message", "sample_key"]
 
 
 def sample_message(source_id: int, berth_id: int, row: Row) -> dict[str, Any]:
@@ -35,6 +41,19 @@ def gap_message(source_id: int, berth_id: int, gap: Gap) -> dict[str, Any]:
 def health_message(source_id: int, berth_id: int, health: dict[str, Any]) -> dict[str, Any]:
     """The ``health`` message of a stream."""
     return {"type": "health", "source_id": source_id, "berth_id": berth_id, **health}
+
+
+def alarm_message(event: Any, kind: str = "transition") -> dict[str, Any]:
+    """The ``alarm`` message of a stored alarm event (an object with the columns of
+    ``alarm_events`` as attributes)."""
+    ack_at = event.ack_at.isoformat() if event.ack_at is not None else None
+    return {"type": "alarm", "kind": kind, "source_id": event.source_id,
+            "berth_id": event.berth_id, "event_id": event.id, "dof": event.dof,
+            "from_state": event.from_state, "to_state": event.to_state,
+            "statistic": event.statistic, "value": event.value, "threshold": event.threshold,
+            "criterion": event.criterion, "unit": DOF_UNITS[event.dof],
+            "window_s": event.window_s, "t": event.t_s, "at": event.at.isoformat(),
+            "ack_by": event.ack_by, "ack_at": ack_at, "ack_note": event.ack_note}
 
 
 def sample_key(message: dict[str, Any]) -> tuple[int, int] | None:

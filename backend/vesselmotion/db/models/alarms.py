@@ -1,65 +1,68 @@
-"""Alarm rules of a berth and the state changes (events) they produced."""
+"""Alarm events: the transitions of a berth's alarm state per DOF, and their acknowledgement.
+
+A berth's criteria live on the berth (``criteria_preset``, ``criteria_overrides``,
+``alarm_settings``: see ``vesselmotion.workers.alarm_store``); this table keeps what the
+alarm state machines decided. ``origin`` tells a live stream's events (the berth's current
+state) from those of a processed recording (judged on the recording's own time axis).
+"""
 
 from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import Boolean, ForeignKey, Index, String, Text, true
+from sqlalchemy import ForeignKey, Index, String, Text, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column
 
+from ...criteria.machine import ALARM_STATES
 from ...motion.series import DOFS
-from ..base import Base, BigId, utcnow
+from ..base import Base, BigId
 from ._checks import one_of
 
-ALARM_STATES = ("normal", "warning", "alarm")
+__all__ = ["ALARM_STATES", "EVENT_ORIGINS", "AlarmEvent"]
 
-
-class AlarmRule(Base):
-    """``statistic`` of ``dof`` over a sliding ``window_s`` compared with ``threshold``.
-
-    The rule warns at ``warning_fraction * threshold`` and alarms at ``threshold`` (units
-    of the dof: m or deg). ``statistic`` names one of the criteria package's statistics.
-    """
-
-    __tablename__ = "alarm_rules"
-    __table_args__ = (one_of("dof", DOFS),)
-
-    id: Mapped[int] = mapped_column(primary_key=True)
-    berth_id: Mapped[int] = mapped_column(ForeignKey("berths.id", ondelete="CASCADE"), index=True)
-    name: Mapped[str | None] = mapped_column(String(200))
-    dof: Mapped[str] = mapped_column(String(8))
-    statistic: Mapped[str] = mapped_column(String(32))
-    window_s: Mapped[float]
-    threshold: Mapped[float]
-    warning_fraction: Mapped[float] = mapped_column(default=0.8)
-    enabled: Mapped[bool] = mapped_column(Boolean, default=True, server_default=true())
-    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+EVENT_ORIGINS = ("live", "recording")
 
 
 class AlarmEvent(Base):
-    """A transition of a berth's alarm state for one dof, and its acknowledgement."""
+    """A transition of one berth's alarm state for one DOF, and who acknowledged it.
+
+    ``value``, ``threshold`` and ``criterion`` are prototype values (m or deg) of
+    ``statistic`` over a window of ``window_s`` prototype seconds; ``value`` and
+    ``threshold`` are NULL for ``no_data``. ``t_s`` is the time on the source's clock
+    (POSIX seconds for a live stream, seconds into the video for a recording); ``at`` the
+    same instant in UTC (for a recording: its upload time plus ``t_s``).
+    ``ack_by`` keeps the acknowledging user's e-mail as it was (the user may go later).
+    """
 
     __tablename__ = "alarm_events"
     __table_args__ = (
         one_of("dof", DOFS),
         one_of("from_state", ALARM_STATES),
         one_of("to_state", ALARM_STATES),
+        one_of("origin", EVENT_ORIGINS),
         Index("ix_alarm_events_berth_id_at", "berth_id", "at"),
+        # One transition per DOF and instant of a source: a re-evaluated recording or a
+        # re-sent batch adds nothing.
+        UniqueConstraint("source_id", "dof", "t_s"),
     )
 
     id: Mapped[int] = mapped_column(BigId, primary_key=True, autoincrement=True)
     berth_id: Mapped[int] = mapped_column(ForeignKey("berths.id", ondelete="CASCADE"))
-    rule_id: Mapped[int | None] = mapped_column(
-        ForeignKey("alarm_rules.id", ondelete="SET NULL"), index=True)
     source_id: Mapped[int | None] = mapped_column(
         ForeignKey("sources.id", ondelete="SET NULL"), index=True)
+    origin: Mapped[str] = mapped_column(String(16))
     dof: Mapped[str] = mapped_column(String(8))
     from_state: Mapped[str] = mapped_column(String(16))
     to_state: Mapped[str] = mapped_column(String(16))
-    value: Mapped[float]
-    threshold: Mapped[float]
+    statistic: Mapped[str] = mapped_column(String(32))
+    value: Mapped[float | None]
+    threshold: Mapped[float | None]
+    criterion: Mapped[float]
+    window_s: Mapped[float]
+    t_s: Mapped[float]
     at: Mapped[datetime]
     acknowledged_by: Mapped[int | None] = mapped_column(
         ForeignKey("users.id", ondelete="SET NULL"), index=True)
+    ack_by: Mapped[str | None] = mapped_column(String(320))
     ack_note: Mapped[str | None] = mapped_column(Text)
     ack_at: Mapped[datetime | None]
