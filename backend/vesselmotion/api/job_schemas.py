@@ -106,7 +106,7 @@ def links(job_id: int, source_id: int) -> JobLinks:
     """The URLs of a job."""
     base = f"{API_PREFIX}/jobs/{job_id}"
     return JobLinks(job=base, cancel=f"{base}/cancel", retry=f"{base}/retry",
-                    motions=f"{API_PREFIX}/sources/{source_id}/motions?format=csv")
+                    motions=f"{API_PREFIX}/sources/{source_id}/motions.csv")
 
 
 def job_out(job: ProcessingJob) -> JobOut:

@@ -6,7 +6,9 @@ metres, about the centre of gravity (../shared/formats.md). Kinds:
 - ``cuboid``: ``size`` [L, W, H] > 0, ``position`` (centre of the bottom face),
   ``rpy_deg`` (default [0, 0, 0]); ``points`` is authoritative when present and must then
   use the corner names (``"+x-y+z"``...), otherwise the 8 corners are generated.
-- ``points``: at least 4 named points; optional ``mesh`` (path or URL).
+- ``points``: at least 4 named points; optional ``mesh`` (path or URL); optional ``faces``
+  (cycles of >= 3 point names: the mesh's topology, as the API stores it, so that a
+  vessel kept in the database is measured by its edges without the mesh file).
 - ``aruco``: ``dictionary`` (an OpenCV ``DICT_*`` name), ``id``, ``size`` (edge, metres),
   ``position``, ``rpy_deg``; corners ``"0".."3"`` are generated unless ``points`` is given.
 
@@ -153,7 +155,19 @@ def _cuboid(t, name: str, mesh, source: str, field: str) -> Target:
 
 def _points_target(t, name: str, mesh, source: str, field: str) -> Target:
     points = _named_points(require(t, "points", source, field), source, join(field, "points"), None)
-    return Target(name=name, kind="points", points_m=points, mesh=mesh)
+    faces = None if t.get("faces") is None else _faces(t["faces"], points, source, join(field, "faces"))
+    return Target(name=name, kind="points", points_m=points, mesh=mesh, faces=faces)
+
+
+def _faces(value, points: dict, source: str, field: str) -> tuple[tuple[str, ...], ...]:
+    """``faces``: cycles of >= 3 of the target's point names (what its mesh gives)."""
+    if not isinstance(value, list) or not value:
+        raise FormatError(source, field, f"a non-empty list of faces (lists of point names), got {describe(value)}")
+    for k, face in enumerate(value):
+        if (not isinstance(face, list) or len(face) < 3
+                or not all(isinstance(n, str) and n in points for n in face)):
+            raise FormatError(source, f"{field}[{k}]", f">= 3 names of the target's points, got {describe(face)}")
+    return tuple(tuple(face) for face in value)
 
 
 def _aruco(t, name: str, mesh, source: str, field: str) -> Target:
@@ -206,6 +220,8 @@ def _target_to_dict(t: Target) -> dict:
     d["points"] = {k: [float(x) for x in p] for k, p in t.points_m.items()}
     if t.mesh is not None:
         d["mesh"] = t.mesh
+    if t.kind == "points" and t.faces:
+        d["faces"] = [list(f) for f in t.faces]
     return d
 
 

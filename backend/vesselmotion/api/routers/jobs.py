@@ -1,40 +1,32 @@
-"""Processing jobs: progress, cancel, retry; and a source's measured motions as a file.
+"""Processing jobs: progress, cancel, retry.
 
 - ``GET  /api/v1/jobs/{id}``: status, frames total/done/lost, frames/s, ETA, its ranges.
 - ``POST /api/v1/jobs/{id}/cancel``: an active job ends "cancelled"; its workers stop at
   their next batch or heartbeat and give their ranges back (409 if it had ended).
 - ``POST /api/v1/jobs/{id}/retry``: a failed or cancelled job is queued again; ranges
   already done are kept (409 otherwise). The tasks are queued after the commit.
-- ``GET  /api/v1/sources/{id}/motions?format=csv|json``: the motions file
-  (../shared/formats.md) from the stored samples, the CSV streamed a minute at a time.
+
+A source's motions are read through ``/api/v1/sources/{id}/motions`` (``motions.py``) and
+exported as ``motions.csv``/``.json``/``.parquet`` (``exports.py``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from dataclasses import replace
-from typing import Literal
-
 from fastapi import APIRouter, HTTPException, Request
-from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.responses import JSONResponse
 from sqlalchemy.orm import Session, sessionmaker
 from starlette.concurrency import run_in_threadpool
 
 from ...db.repositories import jobs as job_repo
-from ...db.repositories.samples import samples_in_range, time_span
-from ...db.repositories.sources import get_source
 from ...db.session import session_scope
-from ...formats.motions import motions_to_csv_lines, motions_to_dict
 from ...workers.jobs import queue_job
+from ..access import OperatorDep, ViewerDep
 from ..deps import SessionDep
 from ..job_schemas import API_PREFIX, JobOut, job_out
 
-__all__ = ["router", "CSV_WINDOW_S"]
+__all__ = ["router"]
 
 router = APIRouter(prefix=API_PREFIX, tags=["jobs"])
-
-#: Seconds of samples read per query while streaming a motions CSV.
-CSV_WINDOW_S = 60.0
 
 
 def _found(session: Session, job_id: int):  # noqa: ANN202 - ProcessingJob
@@ -45,13 +37,13 @@ def _found(session: Session, job_id: int):  # noqa: ANN202 - ProcessingJob
 
 
 @router.get("/jobs/{job_id}", response_model=JobOut)
-def get_job(job_id: int, session: SessionDep) -> JobOut:
+def get_job(job_id: int, session: SessionDep, principal: ViewerDep) -> JobOut:
     """A job's progress."""
     return job_out(_found(session, job_id))
 
 
 @router.post("/jobs/{job_id}/cancel", response_model=JobOut)
-def cancel_job(job_id: int, request: Request) -> JobOut:
+def cancel_job(job_id: int, request: Request, principal: OperatorDep) -> JobOut:
     """Cancel an active job (committed before the answer: its workers see it at once)."""
     with session_scope(request.app.state.sessions) as session:
         job = _found(session, job_id)
@@ -63,7 +55,7 @@ def cancel_job(job_id: int, request: Request) -> JobOut:
 
 
 @router.post("/jobs/{job_id}/retry", status_code=202, response_model=JobOut)
-async def retry_job(job_id: int, request: Request) -> JSONResponse:
+async def retry_job(job_id: int, request: Request, principal: OperatorDep) -> JSONResponse:
     """Queue a failed or cancelled job again (its finished ranges are kept)."""
     state = request.app.state
     body, n_ranges = await run_in_threadpool(_reset, state.sessions, job_id)
@@ -86,39 +78,3 @@ def _reset(sessions: sessionmaker[Session], job_id: int) -> tuple[JobOut, int]:
         for r in job.ranges:
             session.refresh(r)
         return job_out(job), sum(r.status != "done" for r in job.ranges)
-
-
-@router.get("/sources/{source_id}/motions", response_model=None)
-def source_motions(source_id: int, request: Request, session: SessionDep,
-                   format: Literal["csv", "json"] = "csv") -> StreamingResponse | JSONResponse:  # noqa: A002
-    """The source's motions file, one row per stored frame (NaN motions as empty fields)."""
-    source = get_source(session, source_id)
-    if source is None:
-        raise HTTPException(404, f"source {source_id} does not exist")
-    meta = {"source_id": source_id, "source": source.name or f"source {source_id}"}
-    if format == "json":
-        series = samples_in_range(session, source_id)
-        return JSONResponse(motions_to_dict(series, meta))
-    lines = _csv_lines(request.app.state.sessions, source_id, meta)
-    filename = f"source-{source_id}-motions.csv"
-    return StreamingResponse(lines, media_type="text/csv",
-                             headers={"Content-Disposition": f'attachment; filename="{filename}"'})
-
-
-def _csv_lines(sessions: sessionmaker[Session], source_id: int, meta: dict) -> Iterator[str]:
-    """Header (and metadata comments) once, then the rows, CSV_WINDOW_S of time per query."""
-    with session_scope(sessions) as session:
-        span = time_span(session, source_id)
-        first = samples_in_range(session, source_id, None, None if span is None
-                                 else span[0] + CSV_WINDOW_S)
-    yield from motions_to_csv_lines(first, meta)
-    if span is None:
-        return
-    t0_s = span[0] + CSV_WINDOW_S
-    while t0_s <= span[1]:
-        with session_scope(sessions) as session:
-            window = samples_in_range(session, source_id, t0_s, t0_s + CSV_WINDOW_S)
-        rows = motions_to_csv_lines(replace(window, meta={}))
-        next(rows)  # the header, written once above
-        yield from rows
-        t0_s += CSV_WINDOW_S

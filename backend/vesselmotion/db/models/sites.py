@@ -10,13 +10,19 @@ from sqlalchemy import (JSON, Boolean, ForeignKey, Index, String, Text, UniqueCo
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from ..base import Base, utcnow
+from ._checks import one_of
+
+CALIBRATION_METHODS = ("file", "images")
 
 
 class Berth(Base):
     """A berth: where a vessel lies and which motion criteria apply there.
 
-    ``criteria_preset`` names a preset of the criteria package (e.g. PIANC's for a ship
-    type); ``criteria_overrides`` replaces single limits of it ({"surge": {"max": 1.0}}).
+    ``criteria_preset`` names a preset of the criteria package (its key, "<ship type> /
+    <handling>"); ``criteria_overrides`` replaces single limits of it (``{"surge": 0.8}``,
+    ``{"sway": {"limit": 0.5, "statistic": "significant_amplitude"}}``, ``{"yaw": null}``);
+    ``alarm_settings`` the berth's own alarm settings (``criteria.AlarmSettings`` fields;
+    NULL or a missing field = the default).
     """
 
     __tablename__ = "berths"
@@ -26,6 +32,7 @@ class Berth(Base):
     description: Mapped[str | None] = mapped_column(Text)
     criteria_preset: Mapped[str | None] = mapped_column(String(100))
     criteria_overrides: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    alarm_settings: Mapped[dict[str, Any] | None] = mapped_column(JSON(none_as_null=True))
     water_depth_m: Mapped[float | None]
     quay_heading_deg: Mapped[float | None]
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
@@ -71,14 +78,20 @@ class CameraCalibration(Base):
     """One calibration of a camera; ``camera_json`` is a camera.json document.
 
     At most one calibration per camera is active (a partial unique index enforces it).
+    ``method`` says where it came from: "file" (a camera.json or OpenCV YAML/XML upload)
+    or "images" (board views calibrated by the server); ``report`` what came with it (the
+    file name; or the board, flags, per-view RMS errors in px, skipped views).
     """
 
     __tablename__ = "camera_calibrations"
+    __table_args__ = (one_of("method", CALIBRATION_METHODS),)
     id: Mapped[int] = mapped_column(primary_key=True)
     camera_id: Mapped[int] = mapped_column(ForeignKey("cameras.id", ondelete="CASCADE"))
     camera_json: Mapped[dict[str, Any]] = mapped_column(JSON)
     rms_px: Mapped[float | None]
     active: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    method: Mapped[str] = mapped_column(String(16), default="file", server_default="file")
+    report: Mapped[dict[str, Any] | None] = mapped_column(JSON(none_as_null=True))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
     camera: Mapped[Camera] = relationship(back_populates="calibrations")

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from ..models import Berth
+from ..models import Berth, Source
+from ._paging import Page, Sort, paged
 
 __all__ = ["create_berth", "get_berth", "get_berth_by_name", "list_berths", "update_berth",
-           "delete_berth"]
+           "delete_berth", "page_berths", "count_sources", "BERTH_SORTS"]
+
+#: Columns a berth listing may be sorted by.
+BERTH_SORTS = {"id": Berth.id, "name": Berth.name, "created_at": Berth.created_at}
 
 _EDITABLE = frozenset({"name", "description", "criteria_preset", "criteria_overrides",
                        "water_depth_m", "quay_heading_deg"})
@@ -46,6 +50,22 @@ def get_berth_by_name(session: Session, name: str) -> Berth | None:
 def list_berths(session: Session) -> list[Berth]:
     """Every berth, by name."""
     return list(session.scalars(select(Berth).order_by(Berth.name)))
+
+
+def page_berths(session: Session, sort: str = "name", descending: bool = False,
+                limit: int = 50, offset: int = 0, name_contains: str | None = None) -> Page[Berth]:
+    """One page of berths (``sort`` one of BERTH_SORTS; ``name_contains`` case-insensitive)."""
+    query = select(Berth)
+    if name_contains:
+        query = query.where(func.lower(Berth.name).contains(name_contains.lower(),
+                                                            autoescape=True))
+    return paged(session, query, Berth.id, Sort(BERTH_SORTS[sort], descending), limit, offset)
+
+
+def count_sources(session: Session, berth_id: int) -> int:
+    """How many sources (recordings and streams) a berth has."""
+    return int(session.scalar(select(func.count()).select_from(Source)
+                              .where(Source.berth_id == berth_id)) or 0)
 
 
 def update_berth(session: Session, berth_id: int, **changes: Any) -> Berth | None:

@@ -13,16 +13,18 @@ from itertools import islice
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import and_, func, or_, select
 from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from ...motion.series import DOFS, MotionSeries
-from ..models import MotionSample
+from ..models import MotionSample, Source
 from ._dialect import insert_ignoring_conflicts
+from ._numpy import is_postgres
+from .sample_blocks import columns_of_rows, lock_source, refresh_blocks, sample_period_s
 
 __all__ = ["SAMPLE_COLUMNS", "insert_samples", "rows_from_series", "samples_in_range",
-           "count_samples", "time_span"]
+           "samples_page", "count_samples", "time_span"]
 
 SAMPLE_COLUMNS = ("frame", "t_s", *DOFS, "rms_px", "n_points", "status")
 _COPY_TYPES = ["int4", "float8", *["float8"] * 7, "int4", "varchar"]
@@ -72,14 +74,35 @@ def insert_samples(session: Session, source_id: int, rows: Iterable[Sequence[Any
         How many rows were new.
     """
     connection = session.connection()
-    if connection.dialect.name == "postgresql" and connection.dialect.driver == "psycopg":
-        return sum(_copy_batch(connection, source_id, b) for b in _batches(rows, 10 * BATCH_ROWS))
-    statement = insert_ignoring_conflicts(session, MotionSample.__table__, ["source_id", "frame"])
+    # Taken before writing: concurrent writers of one source then refresh its blocks in
+    # turn, each seeing the rows of those before it (sample_blocks module docstring).
+    lock_source(connection, source_id)
+    period_s: float | None = None
     inserted = 0
-    for batch in _batches(rows, BATCH_ROWS):
-        params = [dict(zip(SAMPLE_COLUMNS, row), source_id=source_id) for row in batch]
-        inserted += connection.execute(statement, params).rowcount
+    copy = is_postgres(connection)
+    statement = None if copy else insert_ignoring_conflicts(session, MotionSample.__table__,
+                                                            ["source_id", "frame"])
+    for batch in _batches(rows, 10 * BATCH_ROWS if copy else BATCH_ROWS):
+        if copy:
+            new = _copy_batch(connection, source_id, batch)
+        else:
+            params = [dict(zip(SAMPLE_COLUMNS, row), source_id=source_id) for row in batch]
+            new = connection.execute(statement, params).rowcount
+        if new:
+            if period_s is None:
+                period_s = _period_s(connection, source_id)
+            # When every row was new the batch is what is stored: no need to read it back.
+            written = columns_of_rows(batch)
+            refresh_blocks(connection, source_id, float(written.t_s.min()),
+                           float(written.t_s.max()), period_s,
+                           written if new == len(batch) else None)
+        inserted += new
     return inserted
+
+
+def _period_s(connection: Connection, source_id: int) -> float:
+    fps = connection.execute(select(Source.fps).where(Source.id == source_id)).scalar()
+    return sample_period_s(connection, source_id, fps)
 
 
 def _copy_batch(connection: Connection, source_id: int, batch: list[tuple[Any, ...]]) -> int:
@@ -135,15 +158,7 @@ def _copy_via_temp(cursor: Any, source_id: int, batch: list[tuple[Any, ...]]) ->
     return inserted
 
 
-def samples_in_range(session: Session, source_id: int, t0_s: float | None = None,
-                     t1_s: float | None = None) -> MotionSeries:
-    """Samples of a source with ``t0_s <= t < t1_s`` (None: unbounded), ordered by time.
-
-    Returns
-    -------
-    MotionSeries
-        NULL motions come back as NaN; ``meta`` holds ``source_id``.
-    """
+def _sample_query(source_id: int, t0_s: float | None, t1_s: float | None):  # noqa: ANN202
     m = MotionSample
     query = select(m.frame, m.t_s, m.surge, m.sway, m.heave, m.roll, m.pitch, m.yaw,
                    m.rms_px, m.n_points, m.status).where(m.source_id == source_id)
@@ -151,8 +166,10 @@ def samples_in_range(session: Session, source_id: int, t0_s: float | None = None
         query = query.where(m.t_s >= t0_s)
     if t1_s is not None:
         query = query.where(m.t_s < t1_s)
-    # Core execution: plain tuples, without the ORM's per-row bookkeeping (≈ 2x faster).
-    rows = session.connection().execute(query.order_by(m.t_s, m.frame)).all()
+    return query.order_by(m.t_s, m.frame)
+
+
+def _series(rows: Sequence[Any], source_id: int) -> MotionSeries:
     meta = {"source_id": source_id}
     if not rows:
         return MotionSeries(np.empty(0), np.empty(0, np.int64), np.empty((0, 6)),
@@ -165,10 +182,41 @@ def samples_in_range(session: Session, source_id: int, t0_s: float | None = None
                         np.array(cols[9], dtype=np.int64), cols[10], meta)
 
 
-def count_samples(session: Session, source_id: int) -> int:
-    """How many samples a source has."""
+def samples_in_range(session: Session, source_id: int, t0_s: float | None = None,
+                     t1_s: float | None = None) -> MotionSeries:
+    """Samples of a source with ``t0_s <= t < t1_s`` (None: unbounded), ordered by time.
+
+    Returns
+    -------
+    MotionSeries
+        NULL motions come back as NaN; ``meta`` holds ``source_id``.
+    """
+    # Core execution: plain tuples, without the ORM's per-row bookkeeping (≈ 2x faster).
+    rows = session.connection().execute(_sample_query(source_id, t0_s, t1_s)).all()
+    return _series(rows, source_id)
+
+
+def samples_page(session: Session, source_id: int, after: tuple[float, int] | None,
+                 t0_s: float | None, t1_s: float | None, limit: int) -> MotionSeries:
+    """Up to ``limit`` samples in ``[t0_s, t1_s)`` following ``after`` = (t_s, frame) of the
+    previous page's last row (keyset pagination: each page is one index range scan)."""
+    query = _sample_query(source_id, t0_s, t1_s)
+    if after is not None:
+        m = MotionSample
+        query = query.where(or_(m.t_s > after[0], and_(m.t_s == after[0], m.frame > after[1])))
+    rows = session.connection().execute(query.limit(limit)).all()
+    return _series(rows, source_id)
+
+
+def count_samples(session: Session, source_id: int, t0_s: float | None = None,
+                  t1_s: float | None = None) -> int:
+    """How many samples a source has (with ``t0_s <= t < t1_s`` when bounds are given)."""
     query = select(func.count()).select_from(MotionSample).where(
         MotionSample.source_id == source_id)
+    if t0_s is not None:
+        query = query.where(MotionSample.t_s >= t0_s)
+    if t1_s is not None:
+        query = query.where(MotionSample.t_s < t1_s)
     return int(session.scalar(query) or 0)
 
 

@@ -7,14 +7,20 @@ from typing import Any
 
 from collections.abc import Sequence
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from ..models import SOURCE_STATUSES, ProcessingJob, Source
 from . import jobs
+from ._paging import Page, Sort, paged
 
-__all__ = ["SourceSpec", "create_source", "get_source", "list_sources", "set_source_status",
-           "delete_source", "create_recording"]
+__all__ = ["SourceSpec", "SourceFilter", "create_source", "get_source", "list_sources",
+           "set_source_status", "delete_source", "create_recording", "page_sources",
+           "latest_job", "active_jobs", "SOURCE_SORTS"]
+
+#: Columns a source listing may be sorted by.
+SOURCE_SORTS = {"id": Source.id, "name": Source.name, "created_at": Source.created_at,
+                "status": Source.status, "kind": Source.kind}
 
 
 @dataclass(frozen=True)
@@ -29,6 +35,42 @@ class SourceSpec:
     name: str | None = None
     seed: dict[str, Any] | None = None
     fps: float | None = None
+
+
+@dataclass(frozen=True)
+class SourceFilter:
+    """Which sources a listing holds (None: any)."""
+
+    berth_id: int | None = None
+    camera_id: int | None = None
+    vessel_id: int | None = None
+    kind: str | None = None
+    status: str | None = None
+
+
+def page_sources(session: Session, where: SourceFilter, sort: str = "created_at",
+                 descending: bool = True, limit: int = 50, offset: int = 0) -> Page[Source]:
+    """One page of sources matching ``where``; ``sort`` one of SOURCE_SORTS."""
+    query = select(Source)
+    for column, value in ((Source.berth_id, where.berth_id), (Source.camera_id, where.camera_id),
+                          (Source.vessel_id, where.vessel_id), (Source.kind, where.kind),
+                          (Source.status, where.status)):
+        if value is not None:
+            query = query.where(column == value)
+    return paged(session, query, Source.id, Sort(SOURCE_SORTS[sort], descending), limit, offset)
+
+
+def latest_job(session: Session, source_id: int) -> ProcessingJob | None:
+    """The source's most recent processing job, or None (streams have none)."""
+    return session.scalar(select(ProcessingJob).where(ProcessingJob.source_id == source_id)
+                          .order_by(ProcessingJob.id.desc()).limit(1))
+
+
+def active_jobs(session: Session, source_id: int) -> int:
+    """How many of the source's jobs are queued or running."""
+    return int(session.scalar(select(func.count()).select_from(ProcessingJob).where(
+        ProcessingJob.source_id == source_id,
+        ProcessingJob.status.in_(("queued", "running")))) or 0)
 
 
 def create_source(session: Session, spec: SourceSpec) -> Source:

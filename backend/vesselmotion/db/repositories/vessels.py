@@ -5,13 +5,19 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
-from ..models import Target, Vessel
+from ..models import Source, Target, Vessel
+from ._paging import Page, Sort, paged
 
 __all__ = ["create_vessel", "add_target", "get_vessel", "get_vessel_by_name", "list_vessels",
-           "delete_vessel"]
+           "delete_vessel", "page_vessels", "count_vessel_sources", "get_target",
+           "replace_document", "VESSEL_SORTS"]
+
+#: Columns a vessel listing may be sorted by.
+VESSEL_SORTS = {"id": Vessel.id, "name": Vessel.name, "scale": Vessel.scale,
+                "created_at": Vessel.created_at}
 
 #: (name, kind, points) with points = {point name: [x, y, z]} in vessel axes, metres.
 TargetRow = tuple[str, str, Mapping[str, Sequence[float]]]
@@ -63,3 +69,31 @@ def delete_vessel(session: Session, vessel_id: int) -> bool:
     session.delete(vessel)
     session.flush()
     return True
+
+
+def page_vessels(session: Session, sort: str = "name", descending: bool = False,
+                 limit: int = 50, offset: int = 0) -> Page[Vessel]:
+    """One page of vessels (targets loaded); ``sort`` one of VESSEL_SORTS."""
+    query = select(Vessel).options(selectinload(Vessel.targets))
+    return paged(session, query, Vessel.id, Sort(VESSEL_SORTS[sort], descending), limit, offset)
+
+
+def count_vessel_sources(session: Session, vessel_id: int) -> int:
+    """How many sources measure a vessel."""
+    return int(session.scalar(select(func.count()).select_from(Source)
+                              .where(Source.vessel_id == vessel_id)) or 0)
+
+
+def get_target(session: Session, vessel_id: int, target_id: int) -> Target | None:
+    """Target ``target_id`` of vessel ``vessel_id``, or None."""
+    target = session.get(Target, target_id)
+    return target if target is not None and target.vessel_id == vessel_id else None
+
+
+def replace_document(session: Session, vessel_id: int, vessel_json: dict[str, Any]) -> None:
+    """Store a new vessel.json document for a vessel (same targets, e.g. with mesh faces)."""
+    vessel = session.get(Vessel, vessel_id)
+    if vessel is None:
+        raise ValueError(f"vessel {vessel_id} does not exist")
+    vessel.vessel_json = vessel_json
+    session.flush()
