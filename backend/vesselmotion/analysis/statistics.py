@@ -33,7 +33,7 @@ from types import MappingProxyType
 import numpy as np
 
 __all__ = ["peak_to_peak", "zero_to_peak", "spectral_moment_m0", "significant_amplitude",
-           "significant_amplitude_from_m0", "STATISTICS", "STATISTIC_NAMES", "statistic"]
+           "significant_amplitude_from_m0", "STATISTICS", "STATISTIC_NAMES", "statistic", "rms"]
 
 
 def _finite(x: np.ndarray | list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -113,6 +113,16 @@ def significant_amplitude_from_m0(m0: np.ndarray | float) -> np.ndarray | float:
 def significant_amplitude(x: np.ndarray | list[float], axis: int = -1) -> np.ndarray | float:
     """``2 * sqrt(m0)`` of the finite samples (see the module docstring); NaN when none."""
     return significant_amplitude_from_m0(spectral_moment_m0(x, axis))
+
+
+def rms(x: np.ndarray | list[float], axis: int = -1) -> np.ndarray | float:
+    """Root-mean-square deviation from the record's mean, ``sqrt(m0)`` (unit of ``x``); NaN when none.
+
+    About the mean, not about 0, for the reason given for ``zero_to_peak``: the motions'
+    zero is the pose at an arbitrary reference instant. For a sine of amplitude A: A/sqrt(2).
+    """
+    out = np.sqrt(np.asarray(spectral_moment_m0(x, axis), dtype=float))
+    return float(out) if out.ndim == 0 else out
 
 
 Statistic = Callable[..., "np.ndarray | float"]

@@ -1,0 +1,140 @@
+"""A berth's under-keel clearance: its stored inputs and the UKC of its latest motions.
+
+- ``GET /api/v1/berths/{id}/ukc/settings`` (viewer): the inputs (404 until stored).
+- ``PUT /api/v1/berths/{id}/ukc/settings`` (operator): JSON of :class:`UkcSettings`; the
+  tide is either ``tide_m`` (constant, m above chart datum) or ``tide_levels``
+  (``{"t": [...], "level": [...]}``, seconds on the motions' clock: UNIX seconds for live
+  streams). Checked as analysis/ukc.py checks them (422 with the reason).
+- ``GET /api/v1/berths/{id}/ukc?source_id=&window_s=600`` (viewer): the UKC over the last
+  ``window_s`` seconds of the source's samples (default: the berth's newest source), as
+  ``ukc_to_dict`` (least UKC, where and when, largest sinkage, time below the threshold)
+  plus ``latest``: the last measured sample's UKC, corner and whether it is below the
+  threshold. Poll it for a live value; the dashboard display and an alarm on it are not
+  wired yet.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from fastapi import APIRouter, HTTPException, Query
+from pydantic import BaseModel, ConfigDict, Field
+
+from ...analysis.errors import AnalysisError
+from ...analysis.report_json import clean, ukc_to_dict
+from ...analysis.ukc import CORNER_NAMES, HullGeometry, UkcInputs, UkcResult, tide_at, ukc
+from ...db.repositories import berths
+from ...db.repositories import ukc as ukc_repo
+from ...db.repositories.samples import samples_in_range, time_span
+from ...db.repositories.sources import get_source
+from ..access import OperatorDep, ViewerDep
+from ..deps import SessionDep
+from ..job_schemas import API_PREFIX
+
+__all__ = ["router", "UkcSettings"]
+
+router = APIRouter(prefix=API_PREFIX, tags=["ukc"])
+
+
+class TideLevels(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    t: list[float] = Field(min_length=1, description="s, on the motions' clock")
+    level: list[float] = Field(min_length=1, description="m above chart datum")
+
+
+class UkcSettings(BaseModel):
+    """A berth's UKC inputs, metres (analysis/ukc.py)."""
+
+    model_config = ConfigDict(extra="forbid")
+    depth_to_chart_datum_m: float
+    static_draft_m: float
+    length_m: float
+    beam_m: float
+    kg_m: float | None = None
+    lcg_m: float = 0.0
+    bilge_radius_m: float = 0.0
+    tide_m: float | None = None
+    tide_levels: TideLevels | None = None
+    threshold_m: float | None = None
+
+    def inputs(self) -> UkcInputs:
+        """The analysis inputs; AnalysisError when a value is out of range."""
+        return UkcInputs(self.depth_to_chart_datum_m, self.static_draft_m,
+                         HullGeometry(self.length_m, self.beam_m, self.kg_m, self.lcg_m, self.bilge_radius_m))
+
+    def tide_at(self, t_s: np.ndarray) -> np.ndarray:
+        if self.tide_levels is None:
+            return np.full(np.shape(t_s), float(self.tide_m))
+        return tide_at(t_s, self.tide_levels.t, self.tide_levels.level)
+
+
+def _berth_or_404(session, berth_id: int) -> None:  # noqa: ANN001
+    if berths.get_berth(session, berth_id) is None:
+        raise HTTPException(404, f"berth {berth_id} does not exist")
+
+
+def _checked(settings: UkcSettings) -> None:
+    if (settings.tide_m is None) == (settings.tide_levels is None):
+        raise HTTPException(422, "give the tide as tide_m (a constant level) or as tide_levels (one of them)")
+    try:
+        settings.inputs()
+        if settings.tide_levels is not None:
+            settings.tide_at(np.array([settings.tide_levels.t[0]]))
+    except AnalysisError as err:
+        raise HTTPException(422, str(err)) from None
+
+
+@router.get("/berths/{berth_id}/ukc/settings", response_model=UkcSettings)
+def get_settings(berth_id: int, principal: ViewerDep, session: SessionDep) -> UkcSettings:
+    """The berth's stored UKC inputs."""
+    _berth_or_404(session, berth_id)
+    row = ukc_repo.get_ukc_settings(session, berth_id)
+    if row is None:
+        raise HTTPException(404, f"berth {berth_id} has no UKC settings: PUT them first")
+    return UkcSettings.model_validate({name: getattr(row, name) for name in ukc_repo.UKC_FIELDS})
+
+
+@router.put("/berths/{berth_id}/ukc/settings", response_model=UkcSettings)
+def put_settings(berth_id: int, settings: UkcSettings, principal: OperatorDep, session: SessionDep) -> UkcSettings:
+    """Store (replace) the berth's UKC inputs."""
+    _berth_or_404(session, berth_id)
+    _checked(settings)
+    ukc_repo.put_ukc_settings(session, berth_id, settings.model_dump())
+    return settings
+
+
+def _latest(result: UkcResult, threshold_m: float | None) -> dict | None:
+    ok = np.flatnonzero(np.isfinite(result.ukc_m))
+    if ok.size == 0:
+        return None
+    i = int(ok[-1])
+    value = float(result.ukc_m[i])
+    return {"t_s": float(result.t_s[i]), "ukc_m": value, "sinkage_m": float(result.sinkage_m[i]),
+            "tide_m": float(result.tide_m[i]), "corner": CORNER_NAMES[int(result.corner[i])],
+            "below_threshold": None if threshold_m is None else value < threshold_m}
+
+
+@router.get("/berths/{berth_id}/ukc")
+def berth_ukc(berth_id: int, principal: ViewerDep, session: SessionDep, source_id: int | None = None,
+              window_s: float = Query(600.0, gt=0, le=86400.0)) -> dict:
+    """UKC over the last ``window_s`` of a source of the berth (module docstring)."""
+    settings = get_settings(berth_id, principal, session)
+    source_id = source_id if source_id is not None else ukc_repo.latest_source_id(session, berth_id)
+    source = None if source_id is None else get_source(session, source_id)
+    if source is None or source.berth_id != berth_id:
+        raise HTTPException(404, f"berth {berth_id} has no source {source_id}" if source_id is not None
+                            else f"berth {berth_id} has no source yet")
+    span = time_span(session, source_id)
+    if span is None:
+        raise HTTPException(422, f"source {source_id} has no samples yet")
+    series = samples_in_range(session, source_id, span[1] - window_s, None)
+    values = np.where(series.ok[:, None], series.motions, np.nan)
+    try:
+        result = ukc(series.t_s, values, settings.inputs(), settings.tide_at(series.t_s))
+    except AnalysisError as err:
+        raise HTTPException(422, str(err)) from None
+    body = ukc_to_dict(result, settings.threshold_m)
+    body.update(berth_id=berth_id, source_id=source_id, t0_s=float(series.t_s[0]), t1_s=float(series.t_s[-1]),
+                latest=_latest(result, settings.threshold_m))
+    return clean(body)
+
+
