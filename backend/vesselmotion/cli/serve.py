@@ -39,7 +39,9 @@ def serve(host: str, port: int, with_worker: bool, worker_concurrency: int) -> N
         child.start()
         click.echo(f"{name} started (pid {child.pid})", err=True)
     try:
-        uvicorn.run(app, host=host, port=port, log_level="info")
+        # Live responses (SSE, the demo camera's MJPEG) never end on their own: without a
+        # timeout, Ctrl-C would wait for them forever before the lifespan shutdown.
+        uvicorn.run(app, host=host, port=port, log_level="info", timeout_graceful_shutdown=5)
     finally:
         for name, child in reversed(children):
             click.echo(f"stopping the {name}...", err=True)
