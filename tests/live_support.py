@@ -68,11 +68,13 @@ def serving(app: Any) -> Iterator[str]:
 
 
 def sse_events(url: str, stop: Callable[[list[tuple[str, Any]]], bool],
-               timeout_s: float = 20.0) -> list[tuple[str, Any]]:
-    """``(event, data)`` pairs from an SSE endpoint until ``stop(events)`` or the timeout."""
+               timeout_s: float = 20.0, headers: Any = None) -> list[tuple[str, Any]]:
+    """``(event, data)`` pairs from an SSE endpoint until ``stop(events)`` or the timeout
+    (``headers``: e.g. an API key's)."""
     events: list[tuple[str, Any]] = []
     deadline = time.monotonic() + timeout_s
-    with httpx.stream("GET", url, timeout=httpx.Timeout(5.0, read=timeout_s)) as response:
+    with httpx.stream("GET", url, timeout=httpx.Timeout(5.0, read=timeout_s),
+                      headers=headers) as response:
         assert response.status_code == 200, response.read()
         assert response.headers["content-type"].startswith("text/event-stream")
         event, data = "message", []

@@ -108,6 +108,42 @@ class Settings(BaseSettings):
     secret_key: SecretStr | None = None
     max_upload_bytes: int = Field(default=2 * 1024**3, gt=0)
     worker_ping_timeout_s: float = Field(default=2.0, gt=0, le=60)
+    # Access (api/access.py): who may read without signing in; browser origins allowed by
+    # CORS (comma-separated, none by default); how long a browser session lasts.
+    anonymous_role: Literal["none", "viewer"] | None = Field(
+        default=None, description="default: viewer when embedded, none in production")
+    cors_origins: str = ""
+    session_lifetime_s: float = Field(default=12 * 3600.0, gt=0, le=90 * 86400.0)
+    # Alarms and webhooks (workers/alarms.py, workers/webhooks.py): the base of the dashboard
+    # links in webhook payloads; one attempt's network timeout; the retry schedule's first
+    # wait and its number of attempts (waits grow 3x, at most 7 h); how often workers look
+    # for due deliveries.
+    public_url: str = "http://127.0.0.1:8000"
+    webhook_timeout_s: float = Field(default=15.0, gt=0, le=120)
+    webhook_retry_first_s: float = Field(default=30.0, gt=0, le=7 * 3600.0)
+    webhook_retry_attempts: int = Field(default=10, ge=1, le=50)
+    webhook_poll_s: float = Field(default=5.0, gt=0, le=300)
+
+    @field_validator("public_url")
+    @classmethod
+    def _public_url(cls, value: str) -> str:
+        parts = urlsplit(value.strip())
+        if parts.scheme not in ("http", "https") or not parts.netloc:
+            raise ValueError(f"{value!r} is not an http(s) URL; give the address the dashboard "
+                             "is reached at, e.g. https://vm.example.org")
+        return value.strip().rstrip("/")
+
+    @field_validator("cors_origins", mode="before")
+    @classmethod
+    def _cors_origins(cls, value: Any) -> str:
+        items = value.split(",") if isinstance(value, str) else list(value or ())
+        origins = [str(item).strip().rstrip("/") for item in items if str(item).strip()]
+        for origin in origins:
+            parts = urlsplit(origin)
+            if parts.scheme not in ("http", "https") or not parts.netloc or parts.path:
+                raise ValueError(f"{origin!r} is not an origin; "
+                                 "give scheme://host[:port], comma-separated")
+        return ",".join(origins)
 
     @field_validator("data_dir")
     @classmethod
@@ -154,7 +190,14 @@ class Settings(BaseSettings):
         if self.result_backend is None:
             self.result_backend = _default_backend(self.broker_url, self.data_dir)
         self.secret_key = SecretStr(_resolve_secret(self))
+        if self.anonymous_role is None:
+            self.anonymous_role = "viewer" if self.environment == "embedded" else "none"
         return self
+
+    @property
+    def cors_origin_list(self) -> list[str]:
+        """The origins of ``VM_CORS_ORIGINS`` (empty: no cross-origin request is allowed)."""
+        return [o for o in self.cors_origins.split(",") if o]
 
     @property
     def celery_dir(self) -> Path:

@@ -12,11 +12,12 @@ from pathlib import Path
 
 import av
 import pytest
+from auth_support import api_key_headers
 from fastapi.testclient import TestClient
 from jobs_support import add_site, cube_clip, upload  # noqa: F401
 
 from vesselmotion.api.app import create_app
-from vesselmotion.api.routers import jobs as jobs_router
+from vesselmotion.api.routers import exports as exports_router
 from vesselmotion.db.models import JobRange, ProcessingJob, Source
 from vesselmotion.db.repositories.samples import samples_in_range
 from vesselmotion.db.session import session_scope
@@ -29,14 +30,17 @@ pytestmark = pytest.mark.parametrize("db_url", ["sqlite"], indirect=True)
 
 @pytest.fixture
 def make_service(clean_env, migrated_url, cube_clip):  # noqa: ANN001, ANN201, F811
-    """``make_service(**settings) -> (app, client, site ids)`` on the migrated database."""
+    """``make_service(**settings) -> (app, client, site ids)`` on the migrated database.
+
+    The client acts as an operator (API key); anonymous requests are refused.
+    """
     clients = []
 
     def make(**overrides):  # noqa: ANN202
         settings = load_settings(env_file=None, data_dir=clean_env / "data",
-                                 database_url=migrated_url, **overrides)
+                                 database_url=migrated_url, anonymous_role="none", **overrides)
         app = create_app(settings)
-        client = TestClient(app)
+        client = TestClient(app, headers=api_key_headers(app, "operator"))
         clients.append(client)
         return app, client, add_site(app.state.sessions, cube_clip)
 
@@ -183,10 +187,11 @@ def test_bad_form_fields_are_refused_with_the_reason(service, cube_clip, change,
 
 
 def test_a_camera_calibrated_at_another_size_is_refused(clean_env, migrated_url, cube_clip) -> None:  # noqa: ANN001, F811
-    settings = load_settings(env_file=None, data_dir=clean_env / "data", database_url=migrated_url)
+    settings = load_settings(env_file=None, data_dir=clean_env / "data", database_url=migrated_url,
+                             anonymous_role="none")
     app = create_app(settings)
     full_hd = {**cube_clip.camera_json, "image_size": [1920, 1080]}
-    with TestClient(app) as client:
+    with TestClient(app, headers=api_key_headers(app, "operator")) as client:
         ids = add_site(app.state.sessions, cube_clip, full_hd)
         response = upload(client, cube_clip.video, {**ids, "seed": json.dumps(cube_clip.seed_json)})
     assert response.status_code == 422
@@ -218,7 +223,7 @@ def test_the_motions_file_streams_every_row_once(service, cube_clip, monkeypatch
     assert empty.status_code == 200 and empty.headers["content-type"].startswith("text/csv")
     assert empty.text.splitlines()[-1].startswith("t,frame,surge")  # header only, no rows yet
     run_job(app.state.sessions, body["job_id"], "w1")
-    monkeypatch.setattr(jobs_router, "CSV_WINDOW_S", 0.3)  # 7 windows of 7-8 frames
+    monkeypatch.setattr(exports_router, "EXPORT_PAGE_ROWS", 7)  # 8 pages of 7 rows or fewer
     path = Path(app.state.settings.data_dir) / "motions.csv"
     path.write_text(client.get(body["links"]["motions"]).text)
     streamed = read_motions(path)
@@ -230,4 +235,4 @@ def test_the_motions_file_streams_every_row_once(service, cube_clip, monkeypatch
     assert abs(streamed.motions - stored.motions).max() < 1e-6
     as_json = client.get(body["links"]["motions"].replace("csv", "json")).json()
     assert len(as_json["frame"]) == 50
-    assert client.get(body["links"]["motions"].replace("csv", "xml")).status_code == 422
+    assert client.get(body["links"]["motions"].replace("csv", "xml")).status_code == 404

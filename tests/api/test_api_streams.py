@@ -13,6 +13,7 @@ import time
 
 import httpx
 import pytest
+from auth_support import api_key_headers
 from fastapi.testclient import TestClient
 from live_support import seed_database, serving, sse_events, wait_for
 from rtsp_server import RtspServer, loop_clip, require_gstreamer
@@ -33,7 +34,13 @@ def clip(tmp_path_factory):
 
 @pytest.fixture
 def settings(clean_env):
-    return load_settings(env_file=None)
+    return load_settings(env_file=None, anonymous_role="none")
+
+
+def _operator_client(settings) -> TestClient:
+    """A client of a new app (no lifespan: nothing has to run) acting as an operator."""
+    app = create_app(settings)
+    return TestClient(app, headers=api_key_headers(app, "operator"))
 
 
 @pytest.fixture
@@ -64,7 +71,7 @@ def _body(ids, clip, **changes):
 def test_a_stream_that_cannot_work_is_refused_with_the_reason(settings, ids, clip, changes, status, words):
     named = {"uncalibrated": ids.uncalibrated_camera, "other": ids.other_berth}
     changes = {k: named.get(v, v) if isinstance(v, str) else v for k, v in changes.items()}
-    client = TestClient(create_app(settings))  # no lifespan: nothing has to run
+    client = _operator_client(settings)
     response = client.post("/api/v1/streams", json=_body(ids, clip, **changes))
     assert response.status_code == status, response.text
     assert words in response.text
@@ -72,7 +79,7 @@ def test_a_stream_that_cannot_work_is_refused_with_the_reason(settings, ids, cli
 
 
 def test_unknown_streams_and_berths_are_404(settings, ids):
-    client = TestClient(create_app(settings))
+    client = _operator_client(settings)
     for method, path in [("get", "/api/v1/streams/5"), ("get", "/api/v1/streams/5/health"),
                          ("post", "/api/v1/streams/5/stop"), ("get", "/api/v1/berths/999/live")]:
         response = getattr(client, method)(path)
@@ -101,23 +108,26 @@ def _rows(settings, source_id):
 def test_a_stream_is_started_measured_fed_live_stopped_and_resumed(settings, ids, clip, rtsp, caplog):
     caplog.set_level(logging.DEBUG)
     body = _body(ids, clip, url=rtsp.url, credentials={"username": "op", "password": PASSWORD})
-    with serving(create_app(settings)) as base:
-        started = httpx.post(f"{base}/api/v1/streams", json=body)
+    app = create_app(settings)
+    api = httpx.Client(headers=api_key_headers(app, "operator"))
+    with serving(app) as base:
+        started = api.post(f"{base}/api/v1/streams", json=body)
         assert started.status_code == 201, started.text
         stream = started.json()
         assert stream["url"] == rtsp.url and stream["status"] == "live" and stream["seeded"]
         sid = stream["id"]
-        assert httpx.post(f"{base}/api/v1/streams", json=body).status_code == 409  # one per camera
+        assert api.post(f"{base}/api/v1/streams", json=body).status_code == 409  # one per camera
 
         wait_for(lambda: len(_rows(settings, sid)[0]) >= 50, 15, "2 s of rows in the database")
-        health = httpx.get(f"{base}/api/v1/streams/{sid}/health").json()
+        health = api.get(f"{base}/api/v1/streams/{sid}/health").json()
         assert health["state"] == "streaming" and health["fps_nominal"] == 25.0
         assert 20 <= health["fps_measured"] <= 30 and health["frames_dropped"] == 0
         assert health["latency_p50_ms"] < 150 and health["reconnects"] == 0
 
         # A client connecting now gets the last minute first, then live samples.
         events = sse_events(f"{base}/api/v1/berths/{ids.berth}/live",
-                            lambda ev: sum(e == "sample" for e, _ in ev) >= 80 and ev[-1][0] == "sample")
+                            lambda ev: sum(e == "sample" for e, _ in ev) >= 80 and ev[-1][0] == "sample",
+                            headers=api.headers)
         kinds = [e for e, _ in events]
         end = kinds.index("window_end")
         window = [d for e, d in events[:end] if e == "sample"]
@@ -130,18 +140,18 @@ def test_a_stream_is_started_measured_fed_live_stopped_and_resumed(settings, ids
         assert set(first) >= {"t", "frame", "surge", "sway", "heave", "roll", "pitch", "yaw", "status"}
         assert first["status"] == "ok" and abs(first["t"] - time.time()) < 5.0
 
-        stopped = httpx.post(f"{base}/api/v1/streams/{sid}/stop").json()
+        stopped = api.post(f"{base}/api/v1/streams/{sid}/stop").json()
         assert stopped["status"] == "stopped"
-        wait_for(lambda: httpx.get(f"{base}/api/v1/streams/{sid}/health").json()["state"] == "stopped",
+        wait_for(lambda: api.get(f"{base}/api/v1/streams/{sid}/health").json()["state"] == "stopped",
                  10, "the stream to stop")
         n_stopped = len(_rows(settings, sid)[0])
         time.sleep(0.5)
         assert len(_rows(settings, sid)[0]) == n_stopped
-        listed = httpx.get(f"{base}/api/v1/streams").json()
+        listed = api.get(f"{base}/api/v1/streams").json()
         assert [s["id"] for s in listed] == [sid] and listed[0]["status"] == "stopped"
 
         # A second stream on the camera, left live when the service goes down...
-        again = httpx.post(f"{base}/api/v1/streams", json=_body(ids, clip, url=rtsp.url))
+        again = api.post(f"{base}/api/v1/streams", json=_body(ids, clip, url=rtsp.url))
         assert again.status_code == 201  # the camera's stored log-in is used
         sid2 = again.json()["id"]
         wait_for(lambda: len(_rows(settings, sid2)[0]) >= 25, 15, "rows of the second stream")

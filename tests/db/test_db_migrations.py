@@ -12,9 +12,10 @@ from vesselmotion.db.session import make_engine
 
 EXPECTED_TABLES = {
     "berths", "cameras", "camera_credentials", "camera_calibrations", "vessels", "targets",
-    "sources", "processing_jobs", "job_ranges", "motion_samples", "alarm_rules",
-    "alarm_events", "webhook_subscriptions", "webhook_deliveries", "users", "api_keys",
-    "user_sessions", "login_attempts",
+    "sources", "processing_jobs", "job_ranges", "motion_samples", "motion_sample_blocks",
+    "alarm_events", "webhook_subscriptions", "webhook_deliveries", "webhook_attempts",
+    "webhook_allowlist", "users", "api_keys",
+    "user_sessions", "login_attempts", "berth_ukc",
 }
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
+from auth_support import api_key_headers
 from live_support import seed_database, serving, sse_events, wait_for
 from rtsp_server import RtspServer, loop_clip, require_gstreamer, truth_offset
 
@@ -61,18 +62,22 @@ def test_streams_run_apart_with_redis_and_resume_after_a_restart(clean_env, redi
     require_gstreamer()
     clip = loop_clip(tmp_path_factory.getbasetemp() / "loop_clip")
     variables = {"VM_DATA_DIR": str(clean_env / "data"), "VM_REDIS_URL": redis_test_url}
-    settings = load_settings(env_file=None, data_dir=clean_env / "data", redis_url=redis_test_url)
+    settings = load_settings(env_file=None, data_dir=clean_env / "data", redis_url=redis_test_url,
+                             anonymous_role="none")
     ids = seed_database(settings.database_url, clip)
     body = {"berth_id": ids.berth, "camera_id": ids.camera, "vessel_id": ids.vessel,
             "seed": json.loads(clip.file("seed.json").read_text()), "viewing_side": "starboard"}
     server = RtspServer(clip.units).start()
     procs: list[StreamsProcess] = []
     try:
-        with serving(create_app(settings)) as base:
-            sid = httpx.post(f"{base}/api/v1/streams", json={**body, "url": server.url}).json()["id"]
+        app = create_app(settings)
+        auth = api_key_headers(app, "operator")
+        with serving(app) as base:
+            sid = httpx.post(f"{base}/api/v1/streams", json={**body, "url": server.url},
+                             headers=auth).json()["id"]
 
             def health() -> dict:
-                return httpx.get(f"{base}/api/v1/streams/{sid}/health").json()
+                return httpx.get(f"{base}/api/v1/streams/{sid}/health", headers=auth).json()
 
             assert health()["state"] == "not running"  # with Redis the API runs no streams
 
@@ -80,7 +85,7 @@ def test_streams_run_apart_with_redis_and_resume_after_a_restart(clean_env, redi
             wait_for(lambda: health()["state"] == "streaming", 20, "the streams process")
             assert health()["owner"].split(":")[1] == str(procs[0].process.pid)
             events = sse_events(f"{base}/api/v1/berths/{ids.berth}/live",
-                                lambda ev: sum(e == "sample" for e, _ in ev) >= 60)
+                                lambda ev: sum(e == "sample" for e, _ in ev) >= 60, headers=auth)
             live = [d for e, d in events if e == "sample"]
             assert [d["frame"] for d in live] == list(range(live[0]["frame"], live[0]["frame"] + len(live)))
             assert procs[0].terminate() == 0

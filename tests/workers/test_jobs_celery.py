@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from auth_support import api_key_headers
 from fastapi.testclient import TestClient
 from jobs_support import add_site, cube_clip, max_differences, upload  # noqa: F401
 
@@ -39,11 +40,11 @@ def stack(clean_env: Path, pg_schema_url: str, redis_test_url: str, cube_clip): 
     migrate.upgrade(pg_schema_url)
     data_dir = clean_env / "data"
     settings = load_settings(env_file=None, data_dir=data_dir, database_url=pg_schema_url,
-                             broker_url=redis_test_url)
+                             broker_url=redis_test_url, anonymous_role="none")
     app = create_app(settings)
     env = {"VM_DATA_DIR": str(data_dir), "VM_DATABASE_URL": pg_schema_url,
            "VM_BROKER_URL": redis_test_url}
-    with TestClient(app) as client:
+    with TestClient(app, headers=api_key_headers(app, "operator")) as client:
         yield app, client, add_site(app.state.sessions, cube_clip), env
 
 

@@ -17,6 +17,7 @@ from datetime import timedelta
 
 import numpy as np
 import pytest
+from auth_support import api_key_headers
 from fastapi.testclient import TestClient
 from jobs_support import add_site, cube_clip, max_differences, rmse, upload  # noqa: F401
 
@@ -37,9 +38,10 @@ NOISE_M, NOISE_DEG = 2e-3, 0.2
 @pytest.fixture
 def service(clean_env, migrated_url, cube_clip):  # noqa: ANN001, ANN201, F811
     """(app, client, site ids) on a migrated database holding the cube clip's site."""
-    settings = load_settings(env_file=None, data_dir=clean_env / "data", database_url=migrated_url)
+    settings = load_settings(env_file=None, data_dir=clean_env / "data", database_url=migrated_url,
+                             anonymous_role="none")
     app = create_app(settings)
-    with TestClient(app) as client:
+    with TestClient(app, headers=api_key_headers(app, "operator")) as client:
         yield app, client, add_site(app.state.sessions, cube_clip)
 
 

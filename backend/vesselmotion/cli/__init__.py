@@ -35,3 +35,6 @@ from . import process as _process  # noqa: E402,F401
 from . import bench as _bench  # noqa: E402,F401
 from . import synth as _synth  # noqa: E402,F401
 from . import streams as _streams  # noqa: E402,F401
+from . import users as _users  # noqa: E402,F401
+from . import demo as _demo  # noqa: E402,F401
+from . import analysis as _analysis  # noqa: E402,F401

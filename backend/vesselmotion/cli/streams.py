@@ -36,6 +36,8 @@ def run(max_streams: int, poll_s: float) -> None:
     from ..db.session import engine_from_settings, session_factory
     from ..live.channel import channel_from_settings
     from ..settings import load_settings, redact_url
+    from ..workers.alarms import live_alarms
+    from ..workers.celery_app import create_celery
     from ..workers.streams import ManagerConfig, StreamManager
 
     settings = load_settings()
@@ -45,8 +47,11 @@ def run(max_streams: int, poll_s: float) -> None:
             "streams run inside `vesselmotion serve`; set VM_REDIS_URL to run them apart")
     engine = engine_from_settings(settings)
     channel = channel_from_settings(settings)
-    manager = StreamManager(session_factory(engine), channel,
-                            ManagerConfig(poll_s=poll_s, max_streams=max_streams))
+    sessions = session_factory(engine)
+    manager = StreamManager(sessions, channel,
+                            ManagerConfig(poll_s=poll_s, max_streams=max_streams),
+                            alarms=live_alarms(sessions, channel, settings,
+                                               create_celery(settings)))
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())

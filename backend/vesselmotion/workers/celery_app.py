@@ -22,7 +22,8 @@ from ..settings import Settings, SettingsError, load_settings
 
 __all__ = ["create_celery", "celery_config", "TASK_MODULES"]
 
-TASK_MODULES = ["vesselmotion.workers.tasks", "vesselmotion.workers.jobs"]
+TASK_MODULES = ["vesselmotion.workers.tasks", "vesselmotion.workers.jobs",
+                "vesselmotion.workers.webhooks"]
 
 
 def _transport_options(settings: Settings) -> dict[str, Any]:

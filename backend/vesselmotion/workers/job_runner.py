@@ -49,6 +49,7 @@ from ..vision.detect_cuboid import DetectConfig
 from ..vision.labelling import LabellingConfig
 from ..vision.pose import SolverConfig
 from ..vision.tracker import TrackerConfig
+from .alarms import evaluate_recording_logged
 
 __all__ = ["JobConfig", "RunResult", "run_job", "MAX_ATTEMPTS"]
 
@@ -209,8 +210,11 @@ def run_job(factory: Factory, job_id: int, owner: str) -> RunResult:
             break
         done += 1
     with session_scope(factory) as session:
-        job_repo.complete_if_done(session, job_id)
-        return RunResult(done, job_repo.job_status(session, job_id))
+        completed = job_repo.complete_if_done(session, job_id)
+        status = job_repo.job_status(session, job_id)
+    if completed:  # exactly one worker completes a job: it judges the recording's alarms
+        evaluate_recording_logged(factory, source_id)
+    return RunResult(done, status)
 
 
 @dataclass(frozen=True)

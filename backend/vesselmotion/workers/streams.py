@@ -50,6 +50,7 @@ from ..ingest.stream_supervisor import StreamSession, StreamSupervisor, Supervis
 from ..live.channel import LiveChannel
 from ..live.messages import gap_message, health_message, sample_message
 from ..vision.detect_cuboid import DetectConfig, LabellingConfig
+from .alarms import LiveAlarms
 
 __all__ = ["ManagerConfig", "StreamManager", "StreamSetupError", "health_key", "SESSION_KEY"]
 
@@ -84,8 +85,8 @@ class _Sink:
     """Samples of one source into the database (batches) and onto the live channel."""
 
     def __init__(self, sessions: sessionmaker[Session], channel: LiveChannel, source_id: int,
-                 berth_id: int) -> None:
-        self._sessions, self._channel = sessions, channel
+                 berth_id: int, alarms: LiveAlarms) -> None:
+        self._sessions, self._channel, self._alarms = sessions, channel, alarms
         self.source_id, self.berth_id = source_id, berth_id
         self._session_fields: dict[str, Any] = {}
         self._lock = threading.Lock()
@@ -121,6 +122,10 @@ class _Sink:
             for key in fields:
                 if self._session_fields.get(key) is fields[key]:
                     del self._session_fields[key]
+        try:  # the stored rows are judged; a failure there must not make the rows be re-sent
+            self._alarms.push(self.source_id, self.berth_id, rows)
+        except Exception:  # noqa: BLE001
+            log.exception("stream %d: alarms not judged on %d rows", self.source_id, len(rows))
 
 
 def _store_session(session: Session, source_id: int, fields: dict[str, Any]) -> None:
@@ -211,8 +216,9 @@ class StreamManager:
     """
 
     def __init__(self, sessions: sessionmaker[Session], channel: LiveChannel,
-                 config: ManagerConfig = ManagerConfig()) -> None:
+                 config: ManagerConfig = ManagerConfig(), alarms: LiveAlarms | None = None) -> None:
         self._sessions, self._channel, self.config = sessions, channel, config
+        self.alarms = alarms if alarms is not None else LiveAlarms(sessions, channel)
         self.owner = f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
         self._running: dict[int, _Running] = {}
         self._stop = threading.Event()
@@ -251,6 +257,7 @@ class StreamManager:
         while not self._stop.is_set():
             try:
                 self.reconcile()
+                self.alarms.tick()
                 self._last_problem = None
             except Exception as err:  # noqa: BLE001 - the manager outlives a database hiccup
                 problem = f"{type(err).__name__}: {' '.join(str(err).split())[:300]}"
@@ -293,7 +300,7 @@ class StreamManager:
             log.error("%s", err)
             self._fail(source_id, str(err))
             return
-        sink = _Sink(self._sessions, self._channel, plan.source_id, plan.berth_id)
+        sink = _Sink(self._sessions, self._channel, plan.source_id, plan.berth_id, self.alarms)
         measurer = LiveMeasurer(plan.setup, plan.reference,
                                 on_reference=lambda T: sink.save_session(reference=T))
         options = self.config.stream
@@ -312,6 +319,9 @@ class StreamManager:
         run = self._running.pop(source_id)
         run.stop.set()
         run.thread.join(self.config.supervisor.batch_s + 15.0)
+        # A stream that moved to another process is judged there; one that stopped here
+        # leaves its berth to time out to no_data.
+        self.alarms.source_stopped(source_id, moved=final_status is None)
         health = run.supervisor.health().as_dict()
         if final_status == "failed" or health["state"] == "failed":
             self._fail(source_id, health.get("last_error") or "the stream stopped", health)

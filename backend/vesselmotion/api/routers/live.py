@@ -4,7 +4,8 @@ First the berth's recent window (the last minute of samples, oldest first), then
 ``window_end`` (``{"n": N}``), then every update as it is published: events ``sample``
 (``t`` capture time in POSIX seconds UTC, ``frame``, surge/sway/heave in m, roll/pitch/yaw
 in deg, ``rms_px``, ``n_points``, ``status``; id ``<source_id>:<frame>``), ``gap`` (frames
-that never arrived) and ``health`` (a stream's figures, about once a second). A comment
+that never arrived), ``health`` (a stream's figures, about once a second) and ``alarm``
+(an alarm transition or acknowledgement: ``live/messages.py``). A comment
 line is sent every 15 s when nothing else is, so proxies keep the connection open.
 """
 
@@ -20,6 +21,7 @@ from ...db.repositories import berths
 from ...db.session import session_scope
 from ...live.channel import app_channel
 from ...live.feed import live_feed
+from ..access import ViewerDep
 
 __all__ = ["router"]
 
@@ -35,7 +37,8 @@ def _existing_berth(berth_id: int, request: Request) -> int:
 
 
 @router.get("/{berth_id}/live", response_class=EventSourceResponse)
-async def berth_live(berth_id: Annotated[int, Depends(_existing_berth)],
+async def berth_live(principal: ViewerDep,  # first: no 404 to who may not ask
+                     berth_id: Annotated[int, Depends(_existing_berth)],
                      request: Request) -> AsyncIterable[ServerSentEvent]:
     """The berth's recent window, then its live updates (see the module docstring)."""
     async for message in live_feed(app_channel(request.app), berth_id):

@@ -37,6 +37,7 @@ from ...ingest.probe import VideoInfo, open_video_container, probe_video
 from ...ingest.ranges import StreamIndex, index_stream, plan_ranges
 from ...workers.job_runner import JobConfig
 from ...workers.jobs import queue_job
+from ..access import OperatorDep
 from ..job_schemas import API_PREFIX, MAX_RANGES, RecordingAccepted, RecordingForm, links
 from ..uploads import ReceivedUpload, receive_upload
 
@@ -58,8 +59,8 @@ class _Checked:
 
 
 @router.post("/recordings", status_code=202, response_model=RecordingAccepted)
-async def upload_recording(request: Request) -> JSONResponse:
-    """Upload a video (multipart: ``file`` + the fields of RecordingForm)."""
+async def upload_recording(request: Request, principal: OperatorDep) -> JSONResponse:
+    """Upload a video (multipart: ``file`` + the fields of RecordingForm). Operator."""
     state = request.app.state
     folder = state.settings.data_dir / "recordings"
     upload = await receive_upload(request, folder, "file", state.settings.max_upload_bytes)

@@ -25,7 +25,9 @@ from ...formats.vessel import vessel_from_dict
 from ...ingest.stream import check_stream_url, split_credentials
 from ...live.channel import app_channel
 from ...vision.labelling import LabellingConfig
+from ...workers.alarms import live_alarms
 from ...workers.streams import StreamManager, health_key
+from ..access import OperatorDep, ViewerDep
 from ..deps import SessionDep
 
 __all__ = ["router"]
@@ -37,7 +39,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     channel = app_channel(app)
     manager = None
     if not app.state.settings.redis_url:
-        manager = StreamManager(app.state.sessions, channel)
+        manager = StreamManager(app.state.sessions, channel, alarms=live_alarms(
+            app.state.sessions, channel, app.state.settings, app.state.celery))
         manager.start()
     app.state.stream_manager = manager
     try:
@@ -145,7 +148,8 @@ def _live_on_camera(session: SessionDep, camera_id: int) -> Source | None:
 
 
 @router.post("", status_code=201, response_model=StreamOut)
-def start_stream(body: StreamStart, session: SessionDep, request: Request) -> StreamOut:
+def start_stream(body: StreamStart, session: SessionDep, request: Request,
+                 principal: OperatorDep) -> StreamOut:
     """Start measuring a live camera stream."""
     if berths.get_berth(session, body.berth_id) is None:
         raise HTTPException(404, f"berth {body.berth_id} does not exist")
@@ -192,19 +196,21 @@ def _stream(session: SessionDep, stream_id: int) -> Source:
 
 
 @router.get("", response_model=list[StreamOut])
-def list_streams(session: SessionDep, berth_id: int | None = None) -> list[StreamOut]:
+def list_streams(session: SessionDep, principal: ViewerDep,
+                 berth_id: int | None = None) -> list[StreamOut]:
     """Stream sources (of one berth, or all), newest first."""
     return [_out(s) for s in sources.list_sources(session, berth_id) if s.kind == "stream"]
 
 
 @router.get("/{stream_id}", response_model=StreamOut)
-def get_stream(stream_id: int, session: SessionDep) -> StreamOut:
+def get_stream(stream_id: int, session: SessionDep, principal: ViewerDep) -> StreamOut:
     """One stream source."""
     return _out(_stream(session, stream_id))
 
 
 @router.post("/{stream_id}/stop", response_model=StreamOut)
-def stop_stream(stream_id: int, session: SessionDep, request: Request) -> StreamOut:
+def stop_stream(stream_id: int, session: SessionDep, request: Request,
+                principal: OperatorDep) -> StreamOut:
     """Stop a stream (its last samples are still written). Stopping twice is harmless."""
     source = _stream(session, stream_id)
     if source.status == "live":
@@ -215,7 +221,8 @@ def stop_stream(stream_id: int, session: SessionDep, request: Request) -> Stream
 
 
 @router.get("/{stream_id}/health")
-def stream_health(stream_id: int, session: SessionDep, request: Request) -> dict[str, Any]:
+def stream_health(stream_id: int, session: SessionDep, request: Request,
+                  principal: ViewerDep) -> dict[str, Any]:
     """Figures of a stream: ``state``, ``fps_nominal``, ``fps_in``, ``fps_measured`` (frames/s),
     ``frames_in``, ``frames_measured``, ``frames_dropped``, ``frames_no_signal``,
     ``reconnects``, ``watchdog_restarts``, ``latency_p50_ms``, ``latency_p99_ms`` (capture to
