@@ -8,6 +8,7 @@ user can fix the file from the message alone.
 from __future__ import annotations
 
 import json
+import math
 import numbers
 import os
 import tempfile
@@ -119,6 +120,26 @@ def expect_string(value, source: str, field: str) -> str:
     if not isinstance(value, str) or not value.strip():
         raise FormatError(source, field, f"expected a non-empty string, got {describe(value)}")
     return value
+
+
+def parse_number(text: str, source: str, where: str, empty_ok: bool = False) -> float:
+    """A finite number from a text field (CSV cell); empty gives NaN when ``empty_ok``.
+
+    Raises FormatError naming ``where`` (e.g. "line 4 column heave") otherwise.
+    """
+    text = text.strip()
+    if not text:
+        if empty_ok:
+            return math.nan
+        raise FormatError(source, where, "a number, got an empty field")
+    try:
+        x = float(text)
+    except ValueError:
+        raise FormatError(source, where, f"a number{' or empty' if empty_ok else ''}, got {text!r}") from None
+    if not math.isfinite(x):
+        raise FormatError(source, where, f"a finite number{' (leave it empty when missing)' if empty_ok else ''}, "
+                                         f"got {text!r}")
+    return x
 
 
 def _is_number(value) -> bool:

@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import FormatError
-from ._fields import read_text_file
+from ._fields import parse_number, read_text_file
 
 __all__ = ["parse_levels", "read_levels"]
 
@@ -42,17 +41,7 @@ def _time_value(text: str, iso: bool, source: str, where: str) -> float:
         if stamp.tzinfo is None:
             raise FormatError(source, where, f"a time with its UTC offset (…Z or …+02:00), got {text!r}")
         return stamp.timestamp()
-    return _number(text, source, where)
-
-
-def _number(text: str, source: str, where: str) -> float:
-    try:
-        x = float(text.strip())
-    except ValueError:
-        raise FormatError(source, where, f"a number, got {text.strip()!r}") from None
-    if not math.isfinite(x):
-        raise FormatError(source, where, f"a finite number, got {text.strip()!r}")
-    return x
+    return parse_number(text, source, where)
 
 
 def _columns(names: list[str], source: str, lineno: int) -> tuple[int, bool, int]:
@@ -86,7 +75,7 @@ def parse_levels(text: str, source: str = "<levels>") -> tuple[np.ndarray, np.nd
         if len(fields) != n:
             raise FormatError(source, f"line {lineno}", f"{n} fields as in the header, got {len(fields)}")
         t.append(_time_value(fields[t_col], iso, source, f"line {lineno} column {'time' if iso else 't'}"))
-        lv.append(_number(fields[l_col], source, f"line {lineno} column level"))
+        lv.append(parse_number(fields[l_col], source, f"line {lineno} column level"))
         if len(t) > 1 and t[-1] <= t[-2]:
             raise FormatError(source, f"line {lineno}", "a time after the previous row's: sort the levels by time")
     if header is None or not t:

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import FormatError
 from ..motion.series import DOFS, MotionSeries
-from ._fields import describe, expect_mapping, parse_json, read_text_file
+from ._fields import describe, expect_mapping, parse_json, parse_number, read_text_file
 
 __all__ = ["CSV_COLUMNS", "write_motions", "read_motions", "motions_to_csv_lines", "motions_to_dict"]
 
@@ -201,22 +201,6 @@ class _Rows:
         self.status: list[str] = []
 
 
-def _number(text: str, source: str, where: str, empty_ok: bool) -> float:
-    text = text.strip()
-    if not text:
-        if empty_ok:
-            return math.nan
-        raise FormatError(source, where, "a number, got an empty field")
-    try:
-        x = float(text)
-    except ValueError:
-        raise FormatError(source, where, f"a number{' or empty' if empty_ok else ''}, got {text!r}") from None
-    if not math.isfinite(x):
-        raise FormatError(source, where, f"a finite number{' (leave it empty when missing)' if empty_ok else ''}, "
-                                         f"got {text!r}")
-    return x
-
-
 def _integer(text: str, source: str, where: str, empty_value: int | None) -> int:
     text = text.strip()
     if not text and empty_value is not None:
@@ -231,10 +215,10 @@ def _add_row(rows: _Rows, fields: list[str], idx: dict[str, int], source: str, l
     def where(col: str) -> str:
         return f"line {lineno} column {col}"
 
-    rows.t.append(_number(fields[idx["t"]], source, where("t"), empty_ok=False))
+    rows.t.append(parse_number(fields[idx["t"]], source, where("t"), empty_ok=False))
     rows.frame.append(_integer(fields[idx["frame"]], source, where("frame"), None))
-    rows.motions.append([_number(fields[idx[c]], source, where(c), empty_ok=True) for c in DOFS])
-    rows.rms.append(_number(fields[idx["rms_px"]], source, where("rms_px"), empty_ok=True))
+    rows.motions.append([parse_number(fields[idx[c]], source, where(c), empty_ok=True) for c in DOFS])
+    rows.rms.append(parse_number(fields[idx["rms_px"]], source, where("rms_px"), empty_ok=True))
     rows.n_points.append(_integer(fields[idx["n_points"]], source, where("n_points"), 0))
     status = fields[idx["status"]].strip()
     if not status:

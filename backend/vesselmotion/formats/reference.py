@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import FormatError
 from ..motion.series import DOFS, TRANSLATION_DOFS
-from ._fields import read_text_file
+from ._fields import parse_number, read_text_file
 
 __all__ = ["LENGTH_UNITS", "ANGLE_UNITS", "TIME_UNITS", "ReferenceOptions", "ReferenceSeries",
            "read_reference", "parse_reference", "parse_signs"]
@@ -199,21 +199,6 @@ def _column_plan(names: list[str], settings: dict, source: str, lineno: int) -> 
     return _Plan(names, times[0], plan, ignored)
 
 
-def _value(text: str, source: str, where: str, empty_ok: bool) -> float:
-    text = text.strip()
-    if not text:
-        if empty_ok:
-            return math.nan
-        raise FormatError(source, where, "a time, got an empty field")
-    try:
-        x = float(text)
-    except ValueError:
-        raise FormatError(source, where, f"a number{' or empty' if empty_ok else ''}, got {text!r}") from None
-    if not math.isfinite(x):
-        raise FormatError(source, where, f"a finite number (leave a missing value empty), got {text!r}")
-    return x
-
-
 def _delimiter(line: str) -> str:
     if "," in line:
         return ","
@@ -261,13 +246,13 @@ def _series(rows, plan: _Plan, settings: dict, source: str, meta: dict) -> Refer
     for r, (lineno, fields) in enumerate(rows):
         if len(fields) != len(names):
             raise FormatError(source, f"line {lineno}", f"{len(names)} fields as in the header, got {len(fields)}")
-        t[r] = _value(fields[t_col], source, f"line {lineno} column {names[t_col]}", False) * t_factor
+        t[r] = parse_number(fields[t_col], source, f"line {lineno} column {names[t_col]}", False) * t_factor
         if r and t[r] <= t[r - 1]:
             raise FormatError(source, f"line {lineno} column {names[t_col]}",
                               f"a time after the previous row's {t[r - 1] / t_factor:g}, got {t[r] / t_factor:g}: "
                               "sort the file by time and remove repeated rows")
         for dof, (i, factor) in plan.dofs.items():
-            motions[r, DOFS.index(dof)] = _value(fields[i], source, f"line {lineno} column {names[i]}", True) * factor
+            motions[r, DOFS.index(dof)] = parse_number(fields[i], source, f"line {lineno} column {names[i]}", True) * factor
     if len(rows) < 2:
         raise FormatError(source, "", f"at least 2 data rows, got {len(rows)}")
     meta = {k: v for k, v in meta.items() if k not in _SETTINGS}
