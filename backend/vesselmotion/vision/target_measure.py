@@ -113,13 +113,13 @@ class CuboidMeasurer:
 def measure_cuboids(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_from_vessel,
                     radius_px: float) -> list[PointObs]:
     """Corners of several cuboids of one vessel, all edges measured in one batch."""
-    return measure_cuboid_edges(image, measurers, T_cam_from_vessel, radius_px)[0]
+    return measure_cuboid_edges(image, measurers, T_cam_from_vessel, radius_px, with_edges=False)[0]
 
 
 def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_from_vessel,
-                         radius_px: float) -> tuple[list[PointObs], list[EdgeObs]]:
-    """:func:`measure_cuboids`, and every measured edge line with its model edge (for
-    :func:`~vesselmotion.vision.model_refine.refine_pose_on_edges`)."""
+                         radius_px: float, with_edges: bool = True) -> tuple[list[PointObs], list[EdgeObs]]:
+    """:func:`measure_cuboids`, and (``with_edges``) every measured edge line with its model
+    edge (for :func:`~vesselmotion.vision.model_refine.refine_pose_on_edges`)."""
     if not measurers:
         return [], []
     plans = [m.plan(T_cam_from_vessel) for m in measurers]
@@ -136,9 +136,10 @@ def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_c
         mine = lines[i:i + len(e)]
         out.extend(m.corners(view, mine))
         P = m.target.points_m
-        edges.extend(EdgeObs(m.target.name, np.array([P[a], P[b]]), ln.normal, ln.offset, ln.sigma_px,
+        if with_edges:
+            edges.extend(EdgeObs(m.target.name, np.array([P[a], P[b]]), ln.normal, ln.offset, ln.sigma_px,
                              ln.n_points * search.spacing_px)
-                     for (a, b), ln in zip(view.edges, mine) if ln is not None)
+                         for (a, b), ln in zip(view.edges, mine) if ln is not None)
         i += len(e)
     return out, edges
 

@@ -216,7 +216,7 @@ class VesselTracker:
         return float(np.max(np.linalg.norm(a - b, axis=1)))
 
     def _measure(self, image, T, radius) -> tuple[list[PointObs], list[EdgeObs]]:
-        obs, edges = measure_cuboid_edges(image, self._cuboids, T, radius)
+        obs, edges = measure_cuboid_edges(image, self._cuboids, T, radius, with_edges=self.config.model_refine)
         for k in self._klt:
             obs.extend(k.measure(image, T))
         return obs, edges
