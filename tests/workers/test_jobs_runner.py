@@ -207,3 +207,30 @@ def test_a_job_without_a_usable_configuration_fails_with_the_reason(service, cub
     assert run_job(app.state.sessions, accepted["job_id"], "w1").status == "failed"
     error = client.get(f"/api/v1/jobs/{accepted['job_id']}").json()["error"]
     assert error.startswith("bad job configuration: unknown job config keys ['batch_frame']")
+
+
+@pytest.mark.parametrize("db_url", ["sqlite"], indirect=True)
+def test_progress_is_handed_out_after_every_batch_and_at_the_end(service, cube_clip) -> None:  # noqa: ANN001, F811
+    app, _client, ids = service
+    accepted = _job(service, cube_clip, ranges=1)
+    _configure(app, accepted["job_id"], batch_frames=20)
+    messages: list[dict] = []
+    assert run_job(app.state.sessions, accepted["job_id"], "w1", progress=messages.append).status == "done"
+    # 50 frames in batches of 20: after 20, 40, then the last 10 with the range's end, then the job's end.
+    assert [m["frames_done"] for m in messages] == [20, 40, 50, 50]
+    assert all(m["type"] == "job" and m["job_id"] == accepted["job_id"] for m in messages)
+    assert {m["berth_id"] for m in messages} == {ids["berth_id"]}
+    assert messages[-1]["status"] == "done" and messages[-1]["frames_total"] == 50
+    assert messages[0]["status"] == "running" and messages[0]["eta_s"] is not None
+
+
+@pytest.mark.parametrize("db_url", ["sqlite"], indirect=True)
+def test_a_failing_progress_listener_does_not_stop_the_job(service, cube_clip) -> None:  # noqa: ANN001, F811
+    app, _client, _ids = service
+    accepted = _job(service, cube_clip, ranges=1)
+
+    def broken(_message: dict) -> None:
+        raise ConnectionError("redis went away")
+
+    assert run_job(app.state.sessions, accepted["job_id"], "w1", progress=broken).status == "done"
+    assert _rows(app, accepted["source_id"]).frame.tolist() == list(range(50))

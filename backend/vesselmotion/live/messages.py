@@ -43,6 +43,17 @@ def health_message(source_id: int, berth_id: int, health: dict[str, Any]) -> dic
     return {"type": "health", "source_id": source_id, "berth_id": berth_id, **health}
 
 
+def job_message(job: Any, berth_id: int) -> dict[str, Any]:
+    """The ``job`` message: a recording job's progress (an object with the columns of
+    ``processing_jobs`` as attributes); ``eta_s`` from the job's own rate, None when unknown."""
+    eta_s = None
+    if job.status == "running" and job.fps and job.frames_total is not None:
+        eta_s = max(job.frames_total - job.frames_done, 0) / job.fps
+    return {"type": "job", "job_id": job.id, "source_id": job.source_id, "berth_id": berth_id,
+            "status": job.status, "frames_total": job.frames_total, "frames_done": job.frames_done,
+            "frames_lost": job.frames_lost, "fps": job.fps, "eta_s": eta_s}
+
+
 def alarm_message(event: Any, kind: str = "transition") -> dict[str, Any]:
     """The ``alarm`` message of a stored alarm event (an object with the columns of
     ``alarm_events`` as attributes)."""

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import MISSING, asdict, dataclass, fields
 
 import numpy as np
@@ -34,6 +34,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from ..db.repositories import jobs as job_repo
 from ..db.repositories.samples import insert_samples, rows_from_series
+from ..db.repositories.sources import get_source
 from ..db.session import session_scope
 from ..errors import TrackingError, VesselMotionError
 from ..formats.camera import camera_from_dict
@@ -43,6 +44,7 @@ from ..ingest.pipeline import FrameRecord, measure_frames
 from ..ingest.range_start import (RangeContext, ReferencePose, find_reference, measure_range,
                                   series_against_pose)
 from ..ingest.ranges import video_frames
+from ..live.messages import job_message
 from ..targets import Vessel
 from ..vision.camera import CameraModel
 from ..vision.detect_cuboid import DetectConfig
@@ -60,6 +62,8 @@ log = logging.getLogger(__name__)
 MAX_ATTEMPTS = 5
 
 Factory = sessionmaker[Session]
+#: Receives a job's ``job`` live message after each stored batch.
+Progress = Callable[[dict], None]
 
 
 @dataclass(frozen=True)
@@ -183,10 +187,15 @@ class _Job:
     source_id: int
     config: JobConfig
     last_start: int
+    progress: Progress | None = None
 
 
-def run_job(factory: Factory, job_id: int, owner: str) -> RunResult:
-    """Work on a job until no range is left to claim (module docstring)."""
+def run_job(factory: Factory, job_id: int, owner: str, progress: Progress | None = None) -> RunResult:
+    """Work on a job until no range is left to claim (module docstring).
+
+    ``progress`` is called after every stored batch (and once at the end) with the job's
+    ``job`` live message (live/messages.py), e.g. to publish it on the berth's live channel.
+    """
     begun = _begin(factory, job_id)
     if begun is None:
         with session_scope(factory) as session:
@@ -198,7 +207,7 @@ def run_job(factory: Factory, job_id: int, owner: str) -> RunResult:
     except (VesselMotionError, ValueError, TypeError) as err:
         _fail(factory, job_id, f"bad job configuration: {err}")
         return RunResult(0, "failed")
-    job = _Job(job_id, source_id, config, last_start)
+    job = _Job(job_id, source_id, config, last_start, progress)
     reference = _Reference(_stored_reference(factory, job_id))
     done = 0
     while (span := _claim(factory, job, owner)) is not None:
@@ -212,6 +221,7 @@ def run_job(factory: Factory, job_id: int, owner: str) -> RunResult:
     with session_scope(factory) as session:
         completed = job_repo.complete_if_done(session, job_id)
         status = job_repo.job_status(session, job_id)
+        _report(session, job, job_repo.get_job(session, job_id))
     if completed:  # exactly one worker completes a job: it judges the recording's alarms
         evaluate_recording_logged(factory, source_id)
     return RunResult(done, status)
@@ -362,8 +372,19 @@ def _write(factory: Factory, job: _Job, run: _Run, batch: list[FrameRecord],
     with session_scope(factory) as session:
         insert_samples(session, job.source_id, rows_from_series(series))
         finished = not finish or job_repo.finish_range(session, run.span.range_id, run.owner)
-        job_repo.refresh_progress(session, job.job_id)
+        _report(session, job, job_repo.refresh_progress(session, job.job_id))
     return finished
+
+
+def _report(session: Session, job: _Job, row) -> None:  # noqa: ANN001 - a ProcessingJob or None
+    """Hand the job's progress to ``job.progress``; a failing listener never stops the job."""
+    if job.progress is None or row is None:
+        return
+    source = get_source(session, job.source_id)
+    try:
+        job.progress(job_message(row, source.berth_id if source is not None else 0))
+    except Exception:  # noqa: BLE001 - progress is a courtesy; the stored counters are the truth
+        log.warning("job %d: could not publish its progress", job.job_id, exc_info=True)
 
 
 def _fail(factory: Factory, job_id: int, error: str,

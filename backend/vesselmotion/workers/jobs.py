@@ -30,6 +30,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from ..db.base import utcnow
 from ..db.repositories import jobs as job_repo
 from ..db.session import engine_from_settings, session_factory, session_scope
+from ..live.channel import channel_from_settings
 from ..settings import Settings, load_settings
 from .job_runner import run_job
 
@@ -72,7 +73,15 @@ def queue_job(app: Celery, job_id: int, copies: int = 1) -> None:
 @shared_task(name=PROCESS_JOB_TASK, ignore_result=True)
 def process_job(job_id: int) -> str | None:
     """Work on a job until no range is left to claim; the job's status afterwards."""
-    result = run_job(sessions_for(load_settings()), int(job_id), worker_owner())
+    settings = load_settings()
+    channel = channel_from_settings(settings)
+    try:
+        # With Redis (production) the dashboard's live feed of the berth shows the progress;
+        # in the embedded default the channel is this process's own and the API is polled.
+        result = run_job(sessions_for(settings), int(job_id), worker_owner(),
+                         progress=lambda message: channel.publish(message["berth_id"], message))
+    finally:
+        channel.close()
     log.info("job %d: %d range(s) finished here; job %s", job_id, result.ranges_done, result.status)
     return result.status
 

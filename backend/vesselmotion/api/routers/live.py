@@ -4,8 +4,9 @@ First the berth's recent window (the last minute of samples, oldest first), then
 ``window_end`` (``{"n": N}``), then every update as it is published: events ``sample``
 (``t`` capture time in POSIX seconds UTC, ``frame``, surge/sway/heave in m, roll/pitch/yaw
 in deg, ``rms_px``, ``n_points``, ``status``; id ``<source_id>:<frame>``), ``gap`` (frames
-that never arrived), ``health`` (a stream's figures, about once a second) and ``alarm``
-(an alarm transition or acknowledgement: ``live/messages.py``). A comment
+that never arrived), ``health`` (a stream's figures, about once a second), ``alarm``
+(an alarm transition or acknowledgement) and ``job`` (a recording job's progress after each
+stored batch, when a Redis channel joins workers and API): ``live/messages.py``. A comment
 line is sent every 15 s when nothing else is, so proxies keep the connection open.
 """
 
