@@ -17,6 +17,7 @@ const ROUTES = [
   [/^\/setup$/, "setup", () => import("./pages/setup.js")],
   [/^\/setup\/([a-z]+)$/, "setup", () => import("./pages/setup.js"), ["tab"]],
   [/^\/seed$/, "setup", () => import("./pages/seeding.js")],
+  [/^\/analysis$/, "analysis", () => import("./pages/analysis.js")],
 ];
 
 const view = document.getElementById("view");

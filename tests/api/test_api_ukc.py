@@ -34,6 +34,10 @@ def test_settings_and_latest_ukc(make_auth_app) -> None:  # noqa: ANN001, F811
     berth_id, source_id = _berth_with_source(app, motions_of(t, {"heave": np.full(t.size, -0.2), "roll": roll}))
     url = f"/api/v1/berths/{berth_id}/ukc"
     assert client.get(url + "/settings", headers=viewer).status_code == 404
+    # Not configured is a state of the live value, not a missing resource.
+    unconfigured = client.get(url, headers=viewer)
+    assert unconfigured.status_code == 200 and unconfigured.json()["configured"] is False
+    assert client.get("/api/v1/berths/9999/ukc", headers=viewer).status_code == 404
     assert client.put(url + "/settings", headers=viewer, json=SETTINGS).status_code == 403
     stored = client.put(url + "/settings", headers=operator, json=SETTINGS)
     assert stored.status_code == 200, stored.text
@@ -41,6 +45,7 @@ def test_settings_and_latest_ukc(make_auth_app) -> None:  # noqa: ANN001, F811
     answer = client.get(url, headers=viewer, params={"window_s": 30})
     assert answer.status_code == 200, answer.text
     body = answer.json()
+    assert body["configured"] is True
     assert body["source_id"] == source_id and body["t0_s"] == 20.0 and body["t1_s"] == 50.0
     # At t = 50 s: tide 1.5 m; sinkage = 0.2 + (B/2) sin 3 - KG (1 - cos 3).
     sinkage = 0.2 + 20 * np.sin(np.radians(3)) - 10 * (1 - np.cos(np.radians(3)))

@@ -189,8 +189,6 @@ def browser(ui_server: UiServer):  # noqa: ANN201 - playwright's Browser
 #: machine) is the server's answer, shown in words in the footer; Chromium logs every
 #: non-2xx response as a console error, so this one is not counted.
 _HEALTH_503 = re.compile(r"status of 503 .*\(http://127\.0\.0\.1:\d+/api/health\)$")
-
-
 def _new_page(browser, storage_state=None):  # noqa: ANN001, ANN202
     context = browser.new_context(viewport={"width": 1366, "height": 1000}, storage_state=storage_state)
     page = context.new_page()

@@ -8,6 +8,7 @@ import { clear, demoBadge, every, errorBox, fmt, h, spinner, statusBadge } from 
 import { drawFrameView, describeView } from "../frame_view.js";
 import { LivePlot } from "../live_plot.js";
 import { DOFS } from "../plots.js";
+import { ukcPanel } from "../ukc_panel.js";
 
 const WINDOWS_MIN = [1, 5, 15, 60];
 
@@ -32,6 +33,7 @@ export async function render(view, { berthId }, query) {
   const healthEl = h("div", { class: "health" }, h("p", { class: "muted" }, source ? "waiting for the stream's figures…" : "no live stream at this berth"));
   const statesEl = h("div", {});
   const eventsEl = h("div", { id: "live-events" }, spinner());
+  const ukc = ukcPanel(berthId);
 
   const windowSeg = h("div", { class: "seg", role: "group", "aria-label": "time window" },
     WINDOWS_MIN.map((m) => h("button", { type: "button", "aria-pressed": String(m * 60 === state.windowS),
@@ -57,6 +59,7 @@ export async function render(view, { berthId }, query) {
       h("aside", { class: "grid" },
         h("section", { class: "panel", "aria-label": "camera" }, h("h2", {}, "Camera"), h("div", { class: "frame-box" }, frameCanvas), frameNote),
         h("section", { class: "panel", "aria-label": "alarms" }, h("h2", {}, "Alarms"), statesEl, h("h3", {}, "Events"), eventsEl),
+        ukc.panel,
         h("section", { class: "panel health", "aria-label": "stream health" }, h("h2", {}, "Stream health"), healthEl))));
 
   try {
@@ -113,6 +116,7 @@ export async function render(view, { berthId }, query) {
     await renderEvents(eventsEl, berthId, refreshAlarms);
   };
   const stopAlarms = every(3000, eventsEl, refreshAlarms);
+  const stopUkc = ukc.start();
   const stopFrame = source ? every(2500, frameCanvas, async () => {
     try {
       const v = await overlay(source.id);
@@ -127,6 +131,7 @@ export async function render(view, { berthId }, query) {
     events.close();
     stopAlarms();
     stopFrame();
+    stopUkc();
     plot.stop();
   };
 }

@@ -9,8 +9,10 @@
   ``window_s`` seconds of the source's samples (default: the berth's newest source), as
   ``ukc_to_dict`` (least UKC, where and when, largest sinkage, time below the threshold)
   plus ``latest``: the last measured sample's UKC, corner and whether it is below the
-  threshold. Poll it for a live value; the dashboard display and an alarm on it are not
-  wired yet.
+  threshold, and ``configured: true``. A berth without UKC inputs answers 200 with
+  ``configured: false`` and the reason (a state a live display polls, not a missing
+  resource). Poll it for a live value (the dashboard's live page does); an alarm on it is
+  not wired yet.
 """
 
 from __future__ import annotations
@@ -117,6 +119,10 @@ def _latest(result: UkcResult, threshold_m: float | None) -> dict | None:
 def berth_ukc(berth_id: int, principal: ViewerDep, session: SessionDep, source_id: int | None = None,
               window_s: float = Query(600.0, gt=0, le=86400.0)) -> dict:
     """UKC over the last ``window_s`` of a source of the berth (module docstring)."""
+    _berth_or_404(session, berth_id)
+    if ukc_repo.get_ukc_settings(session, berth_id) is None:
+        return {"berth_id": berth_id, "configured": False,
+                "detail": f"berth {berth_id} has no UKC settings: PUT /api/v1/berths/{berth_id}/ukc/settings"}
     settings = get_settings(berth_id, principal, session)
     source_id = source_id if source_id is not None else ukc_repo.latest_source_id(session, berth_id)
     source = None if source_id is None else get_source(session, source_id)
@@ -133,7 +139,8 @@ def berth_ukc(berth_id: int, principal: ViewerDep, session: SessionDep, source_i
     except AnalysisError as err:
         raise HTTPException(422, str(err)) from None
     body = ukc_to_dict(result, settings.threshold_m)
-    body.update(berth_id=berth_id, source_id=source_id, t0_s=float(series.t_s[0]), t1_s=float(series.t_s[-1]),
+    body.update(berth_id=berth_id, configured=True, source_id=source_id, t0_s=float(series.t_s[0]),
+                t1_s=float(series.t_s[-1]),
                 latest=_latest(result, settings.threshold_m))
     return clean(body)
 
