@@ -6,6 +6,8 @@ explicit timestamps, the pixels that went in) is known independently of the code
 
 from __future__ import annotations
 
+import os
+
 from fractions import Fraction
 from pathlib import Path
 from types import SimpleNamespace
@@ -182,7 +184,11 @@ def test_truncated_file_gives_frames_up_to_the_cut_and_ends_cleanly(videos, tmp_
     assert 35 <= n <= 60   # about half of the 100 frames, bitrate being roughly uniform
     assert [f.index for f in frames] == list(range(n))
     np.testing.assert_allclose([f.t_s for f in frames], np.arange(n) / 25.0, atol=1e-6)
-    assert all(f.status == "ok" for f in frames[: n - 3])   # only the cut frame(s) can fail
+    # Only frames still in the decoder at the cut can fail: with frame threads (one per core
+    # and one more) a busy machine has up to that many pictures in flight when the damaged
+    # packet's error discards what that decode call would have returned.
+    in_flight = (os.cpu_count() or 1) + 2
+    assert all(f.status == "ok" for f in frames[: n - in_flight])
     clean = decode_all(VideoFileSource(getattr(videos, name)))
     assert all(np.array_equal(f.image, clean[f.index].image) for f in frames if f.image is not None)
 
