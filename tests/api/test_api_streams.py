@@ -121,7 +121,10 @@ def test_a_stream_is_started_measured_fed_live_stopped_and_resumed(settings, ids
         wait_for(lambda: len(_rows(settings, sid)[0]) >= 50, 15, "2 s of rows in the database")
         health = api.get(f"{base}/api/v1/streams/{sid}/health").json()
         assert health["state"] == "streaming" and health["fps_nominal"] == 25.0
-        assert 20 <= health["fps_measured"] <= 30 and health["frames_dropped"] == 0
+        assert 20 <= health["fps_measured"] <= 30
+        # Drops depend on the machine's load (a benchmark figure: benchmarks/live_latency.py,
+        # 0 in 10 min on a quiet machine); here they must be counted and rare, not absent.
+        assert 0 <= health["frames_dropped"] <= max(2, 0.05 * health["frames_in"])
         assert health["latency_p50_ms"] < 150 and health["reconnects"] == 0
 
         # A client connecting now gets the last minute first, then live samples.
