@@ -166,3 +166,13 @@ def test_empty_and_errors():
 def test_reference_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Reference(**kwargs)
+
+
+def test_poses_from_motions_is_the_inverse_of_motions_from_poses():
+    from vesselmotion.motion.poses import poses_from_motions
+
+    # Hand value: a pure 90 deg yaw and 1 m heave maps the bow (x) onto port (y), lifted.
+    T = poses_from_motions([[0.0, 0.0, 1.0, 0.0, 0.0, 90.0]])[0]
+    np.testing.assert_allclose(T @ [1.0, 0.0, 0.0, 1.0], [0.0, 1.0, 1.0, 1.0], atol=1e-12)
+    m = np.array([[0.01, -0.02, 0.003, 1.5, -0.7, 2.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(motions_from_poses(poses_from_motions(m), np.eye(4)), m, atol=1e-12)

@@ -26,13 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rotations import mean_rotation, rpy_from_matrix
+from .rotations import matrix_from_rpy, mean_rotation, rpy_from_matrix
 from .transforms import invert_transform
 
 __all__ = [
     "Reference",
     "reference_pose",
     "motions_from_poses",
+    "poses_from_motions",
     "measured_mask",
     "T_cam_from_vessel_from_target_pose",
 ]
@@ -187,3 +188,15 @@ def T_cam_from_vessel_from_target_pose(T_cam_from_target, T_vessel_from_target) 
     if T_vt.shape != (4, 4):
         raise ValueError(f"T_vessel_from_target must have shape (4, 4), got {T_vt.shape}")
     return T_ct @ invert_transform(T_vt)
+
+
+def poses_from_motions(motions) -> np.ndarray:
+    """The inverse of :func:`motions_from_poses`' last step: poses (N, 4, 4) in the
+    reference's (earth) axes from motions (N, 6) — surge, sway, heave in m, roll, pitch,
+    yaw in deg (ZYX, :func:`~vesselmotion.motion.rotations.matrix_from_rpy`)."""
+    m = np.asarray(motions, dtype=float).reshape(-1, 6)
+    T = np.zeros((m.shape[0], 4, 4))
+    T[:, :3, :3] = matrix_from_rpy(np.radians(m[:, 3:]))
+    T[:, :3, 3] = m[:, :3]
+    T[:, 3, 3] = 1.0
+    return T

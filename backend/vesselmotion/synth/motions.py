@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FormatError
-from ..motion.rotations import matrix_from_rpy
+from ..motion.poses import poses_from_motions
 from ..motion.series import DOFS, MotionSeries
 
 __all__ = ["SineMotion", "MotionRanges", "random_motion", "T_earth_from_vessel", "truth_series",
@@ -102,12 +102,7 @@ def random_motion(seed: int, ranges: MotionRanges = MotionRanges()) -> SineMotio
 
 def T_earth_from_vessel(motions) -> np.ndarray:
     """Vessel poses (N, 4, 4) in earth axes from motions (N, 6) in m and deg."""
-    m = np.asarray(motions, dtype=float).reshape(-1, 6)
-    T = np.zeros((m.shape[0], 4, 4))
-    T[:, :3, :3] = matrix_from_rpy(np.radians(m[:, 3:]))
-    T[:, :3, 3] = m[:, :3]
-    T[:, 3, 3] = 1.0
-    return T
+    return poses_from_motions(motions)
 
 
 def truth_series(t_s, frame, motions, n_points, meta: dict | None = None) -> MotionSeries:

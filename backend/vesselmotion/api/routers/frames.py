@@ -49,7 +49,7 @@ from ...formats.vessel import vessel_from_dict
 from ...ingest.sources import open_source
 from ...ingest.stream import Credentials, LiveStream, StreamOptions
 from ...live.channel import app_channel
-from ...synth.motions import T_earth_from_vessel
+from ...motion.poses import poses_from_motions
 from ...targets import Vessel
 from ...vision.camera import CameraModel
 from ..access import OperatorDep, ViewerDep
@@ -100,7 +100,7 @@ def _targets(vessel: Vessel | None) -> list[dict[str, Any]]:
 
 def _projected(model: _Model, motions: np.ndarray) -> dict[str, dict[str, list[float]]]:
     """Raw pixel positions of every target point at the pose of ``motions`` (m, deg)."""
-    T = model.T_ref @ T_earth_from_vessel(motions)[0]
+    T = model.T_ref @ poses_from_motions(motions)[0]
     out = {}
     for target in model.vessel.targets:
         xy = model.camera.project_pose(target.points_array(), T[:3, :3], T[:3, 3])

@@ -69,33 +69,30 @@ def emails_by_id(session: Session, user_ids: set[int]) -> dict[int, str]:
     return {row[0]: row[1] for row in rows}
 
 
+def _update_user(session: Session, user_id: int, **values) -> User | None:
+    user = session.get(User, user_id)
+    if user is not None:
+        for name, value in values.items():
+            setattr(user, name, value)
+        session.flush()
+    return user
+
+
 def set_user_role(session: Session, user_id: int, role: str) -> User | None:
     """Change a user's role; None when the user does not exist."""
     if role not in USER_ROLES:
         raise ValueError(f"role must be one of {USER_ROLES}, got {role!r}")
-    user = session.get(User, user_id)
-    if user is not None:
-        user.role = role
-        session.flush()
-    return user
+    return _update_user(session, user_id, role=role)
 
 
 def set_password_hash(session: Session, user_id: int, password_hash: str) -> User | None:
     """Replace a user's password hash; None when the user does not exist."""
-    user = session.get(User, user_id)
-    if user is not None:
-        user.password_hash = password_hash
-        session.flush()
-    return user
+    return _update_user(session, user_id, password_hash=password_hash)
 
 
 def set_user_active(session: Session, user_id: int, active: bool) -> User | None:
     """Enable or disable a user; None when it does not exist."""
-    user = session.get(User, user_id)
-    if user is not None:
-        user.active = active
-        session.flush()
-    return user
+    return _update_user(session, user_id, active=active)
 
 
 def create_api_key(session: Session, user_id: int, prefix: str, key_hash: str,
