@@ -1,5 +1,6 @@
-// Figures and tables shared by the history and recording pages: the motions of a time
-// range, their statistics, their spectra and the per-frame measurement quality.
+// Figures and tables shared by the history, recording and analysis pages: the motions of a
+// time range, their statistics, their spectra, the per-frame measurement quality and the
+// analysis endpoints' own Plotly figures.
 
 import { clear, errorBox, fmt, h, table } from "./dom.js";
 import { DOFS, PLOT_CONFIG, UNITS, baseLayout, colour, factor, plotly, sixLayout, sixTraces } from "./plots.js";
@@ -151,4 +152,42 @@ export async function filling(el, what, work) {
   } finally {
     busy.remove();
   }
+}
+
+/**
+ * Draw the Plotly figure dicts an analysis endpoint returned (`figures=true`) into `el`,
+ * one div each with id `${idPrefix}-${i}`, in the dashboard's dark theme. A figure with a
+ * grid of rows (one panel per DOF) is made tall enough for each row to be read.
+ */
+export async function drawServerFigures(el, figures, idPrefix) {
+  if (!figures || !figures.length) {
+    el.append(h("p", { class: "muted" }, "no figures returned"));
+    return;
+  }
+  const Plotly = await plotly();
+  for (const [i, f] of figures.entries()) {
+    const layout = darkLayout(f.layout || {});
+    const div = h("div", { class: "plot", id: `${idPrefix}-${i}` });
+    el.append(div);
+    await Plotly.newPlot(div, groupColours(f.data || []), layout, PLOT_CONFIG);
+  }
+}
+
+/** One colour per legend group (a run drawn in several panels keeps its colour). */
+function groupColours(data) {
+  const groups = [...new Set(data.map((t) => t.legendgroup).filter((g) => g !== undefined))];
+  return data.map((t) => (t.legendgroup === undefined || (t.line && t.line.color) ? t
+    : { ...t, line: { ...(t.line || {}), color: colour(groups.indexOf(t.legendgroup)) } }));
+}
+
+function darkLayout(layout) {
+  const rows = layout.grid && layout.grid.rows ? layout.grid.rows : 1;
+  const out = { ...baseLayout({ showlegend: true, hovermode: "closest", margin: { l: 80, r: 20, t: 50, b: 50 } }), ...layout };
+  if (rows > 1 && !layout.height) out.height = 90 + 210 * rows;
+  for (const key of Object.keys(out)) {
+    if (/^[xy]axis\d*$/.test(key)) out[key] = { gridcolor: "#2a3a4c", zerolinecolor: "#4a6078", automargin: true, ...out[key] };
+  }
+  if (!out.xaxis) out.xaxis = { gridcolor: "#2a3a4c" };
+  if (!out.yaxis) out.yaxis = { gridcolor: "#2a3a4c" };
+  return out;
 }

@@ -18,6 +18,7 @@ const ROUTES = [
   [/^\/setup\/([a-z]+)$/, "setup", () => import("./pages/setup.js"), ["tab"]],
   [/^\/seed$/, "setup", () => import("./pages/seeding.js")],
   [/^\/analysis$/, "analysis", () => import("./pages/analysis.js")],
+  [/^\/analysis\/(repeatability|verification)$/, "analysis", () => import("./pages/analysis.js"), ["tab"]],
 ];
 
 const view = document.getElementById("view");

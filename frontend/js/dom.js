@@ -65,6 +65,13 @@ export function fmt(value, digits = 3) {
   return value.toFixed(digits);
 }
 
+/** `value` to `digits` significant figures ("0.002350", "1.200e-7"); "–" when missing. */
+export function fmtSig(value, digits = 4) {
+  if (value === null || value === undefined || Number.isNaN(value)) return "–";
+  if (typeof value !== "number") return String(value);
+  return value.toPrecision(digits);
+}
+
 export function fmtTime(posixSeconds) {
   if (posixSeconds === null || posixSeconds === undefined) return "–";
   return new Date(posixSeconds * 1000).toLocaleString();

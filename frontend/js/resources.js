@@ -90,6 +90,14 @@ export const listAllowlist = async () => items(await api(`${V1}/webhook-allowlis
 export const addAllowlist = (entry, note) => api(`${V1}/webhook-allowlist`, { method: "POST", body: { entry, note: note || null } });
 export const deleteAllowlist = (id) => api(`${V1}/webhook-allowlist/${id}`, { method: "DELETE" });
 
+// ---- analysis (api/routers/analysis.py: multipart in, JSON out, nothing stored)
+/** form: "motions" file, "reference" file, options; {clock, dofs: {dof: metrics}, figures?}. */
+export const analysisCompare = (form) => api(`${V1}/analysis/compare`, { method: "POST", body: form });
+/** form: "runs" files and/or "source_ids" ("3,4,5"), "dofs"; {resolution, spread, noise_per_run, pairs, runs, figures?}. */
+export const analysisRepeatability = (form) => api(`${V1}/analysis/repeatability`, { method: "POST", body: form });
+/** form: "pairs" CSV, "motions" files it names, "scale", "criterion_m"; {rows, summary, criterion_prototype_m, figures?}. */
+export const analysisVerification = (form) => api(`${V1}/analysis/verification`, { method: "POST", body: form });
+
 // ---- users
 export const listUsers = async () => items(await api(`${V1}/users`));
 export const createUser = (body) => api(`${V1}/users`, { method: "POST", body });

@@ -1,12 +1,25 @@
-// Analysis: compare a motions file with a reference system's record (POST
-// /api/v1/analysis/compare, figures=true): the clock fit (lag, drift), the per-DOF
-// agreement table and the server's Plotly figures. Nothing is stored.
+// Analysis: the analysis tools of /api/v1/analysis/* on files or stored recordings, one
+// tab each. Nothing is stored. This module holds the tabs and the reference comparison
+// (POST /analysis/compare, figures=true: the clock fit, the per-DOF agreement table and the
+// server's Plotly figures); the repeatability and static verification tabs live in
+// analysis_repeatability.js and analysis_verification.js.
 
-import { api } from "../api.js";
+import { analysisCompare } from "../resources.js";
 import { clear, errorBox, fmt, h, spinner, table } from "../dom.js";
-import { PLOT_CONFIG, plotly } from "../plots.js";
+import { drawServerFigures } from "../analysis_views.js";
 
-export async function render(view) {
+const TABS = [["compare", "Reference comparison"], ["repeatability", "Repeatability"], ["verification", "Static verification"]];
+
+export async function render(view, { tab = "compare" }) {
+  view.append(h("h1", {}, "Analysis"),
+    h("nav", { class: "tabs", "aria-label": "analysis" }, TABS.map(([key, label]) =>
+      h("a", { href: key === "compare" ? "#/analysis" : `#/analysis/${key}`, "aria-current": key === tab ? "page" : null }, label))));
+  if (tab === "repeatability") return (await import("./analysis_repeatability.js")).render(view);
+  if (tab === "verification") return (await import("./analysis_verification.js")).render(view);
+  return compareTab(view);
+}
+
+function compareTab(view) {
   const resultEl = h("div", { id: "analysis-result", "aria-live": "polite" });
   const form = h("form", { class: "stack", id: "analysis-form" },
     h("label", {}, "Motions file (CSV or JSON, as exported by VesselMotion)",
@@ -21,7 +34,7 @@ export async function render(view) {
         h("input", { type: "number", name: "scale", id: "analysis-scale", min: "1", step: "any", placeholder: "from the files" }))),
     h("div", {}, h("button", { type: "submit", class: "primary" }, "Compare")));
   form.addEventListener("submit", (e) => { e.preventDefault(); submit(form, resultEl); });
-  view.append(h("h1", {}, "Analysis"),
+  view.append(
     h("section", { class: "panel" }, h("h2", {}, "Compare with a reference system"),
       h("p", { class: "small muted" }, "The reference's clock is aligned on the motions' (lag and drift found by cross-correlation); values in m and deg."),
       form),
@@ -45,7 +58,7 @@ async function submit(form, resultEl) {
   button.disabled = true;
   clear(resultEl, spinner("Comparing…"));
   try {
-    const body = await api("/api/v1/analysis/compare", { method: "POST", body: data });
+    const body = await analysisCompare(data);
     await showComparison(resultEl, body);
   } catch (err) {
     clear(resultEl, errorBox(err, "The comparison could not be made"));
@@ -79,15 +92,5 @@ async function showComparison(el, body) {
         { label: "offset", num: true, value: (r) => fmt(r.offset, 4) },
       ], "measured against the reference, in the DOF's unit")),
     h("section", { class: "panel" }, h("h2", {}, "Figures"), plotsEl));
-  const figures = body.figures || [];
-  if (!figures.length) {
-    plotsEl.append(h("p", { class: "muted" }, "no figures returned"));
-    return;
-  }
-  const Plotly = await plotly();
-  for (const [i, f] of figures.entries()) {
-    const div = h("div", { class: "plot", id: `analysis-figure-${i}` });
-    plotsEl.append(div);
-    await Plotly.newPlot(div, f.data || [], f.layout || {}, PLOT_CONFIG);
-  }
+  await drawServerFigures(plotsEl, body.figures, "analysis-figure");
 }
