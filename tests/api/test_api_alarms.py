@@ -76,7 +76,8 @@ def test_an_admin_sets_a_berths_preset_overrides_and_settings(service) -> None: 
     assert got["criteria"]["surge"]["warning_at"] == pytest.approx(0.7)
     assert got["settings"] == {"warning_fraction": 0.7, "hold_s": 30.0, "clear_hold_s": 60.0,
                                "hysteresis": 0.1, "no_data_timeout_s": 60.0, "window_s": 300.0,
-                               "min_coverage": 0.8}
+                               "min_coverage": 0.8, "ukc_warning_margin_m": 0.5,
+                               "ukc_window_s": 60.0}
     assert got["settings_set"] == {"warning_fraction": 0.7, "window_s": 300.0}
 
 

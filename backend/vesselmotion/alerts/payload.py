@@ -23,7 +23,9 @@ An alarm transition (``type`` = ``motion.<new state>``)::
     }
 
 - ``value``, ``criterion`` and ``threshold`` are prototype values in ``unit`` (m or deg) of
-  ``statistic`` (peak_to_peak, zero_to_peak, significant_amplitude); ``value`` and
+  ``statistic`` (peak_to_peak, zero_to_peak, significant_amplitude); ``dof`` ``ukc`` is
+  the berth's under-keel clearance alarm (same types, ``motion.<state>``; ``statistic``
+  ``minimum``: the least UKC over the window, m; ``criterion`` the threshold); ``value`` and
   ``threshold`` are null for ``no_data``; ``vessel`` is null when no vessel is assigned.
 - ``state``/``previous_state``: ``no_data``, ``normal``, ``warning``, ``alarm``.
 - ``time`` (= ``timestamp``): when the transition happened, ISO 8601 UTC.
@@ -45,7 +47,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 
 from ..criteria.machine import Acknowledgement, Transition
-from ..motion.series import DOF_UNITS
+from ..criteria.ukc import CHANNEL_UNITS
 
 __all__ = ["EVENT_TYPES", "AlarmContext", "event_type_of", "alarm_payload",
            "acknowledgement_payload", "ping_payload", "encode_body", "transition_event_id",
@@ -113,7 +115,7 @@ def alarm_payload(transition: Transition, context: AlarmContext) -> dict:
     moment = context.utc(transition.at)
     data = {**_where(context), "dof": transition.dof, "statistic": transition.statistic,
             "value": transition.value, "criterion": transition.criterion,
-            "threshold": transition.threshold, "unit": DOF_UNITS[transition.dof],
+            "threshold": transition.threshold, "unit": CHANNEL_UNITS[transition.dof],
             "state": transition.to_state, "previous_state": transition.from_state,
             "time": _iso(moment), "dashboard_url": context.dashboard_url}
     return _envelope(event_type_of(transition), moment, data)

@@ -8,22 +8,26 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from ..alerts.payload import EVENT_TYPES, message_id
-from ..criteria import AlarmSettings, Criterion, Preset
+from ..criteria import CHANNEL_UNITS, AlarmSettings, Criterion, Preset
 from ..db.models import (AlarmEvent, WebhookAllowEntry, WebhookAttempt, WebhookDelivery,
                          WebhookSubscription)
-from ..motion.series import DOF_UNITS
 
 __all__ = ["CriterionOut", "PresetOut", "SettingsIn", "CriteriaIn", "CriteriaOut", "EventOut",
            "EventFilters", "EventPage", "DofStateOut", "BerthStateOut", "AckIn", "EvaluationIn",
            "EvaluationOut", "SubscriptionIn", "SubscriptionPatch", "SubscriptionOut",
            "SubscriptionCreated", "AttemptOut", "DeliveryOut", "DeliveryPage", "Queued",
-           "AllowEntryIn", "AllowEntryOut", "State", "Dof", "Statistic", "EventType",
+           "AllowEntryIn", "AllowEntryOut", "State", "Dof", "Channel", "Statistic",
+           "EventStatistic", "EventType",
            "criterion_out", "preset_out", "event_out", "subscription_out", "delivery_out",
            "allow_entry_out"]
 
 State = Literal["no_data", "normal", "warning", "alarm"]
 Dof = Literal["surge", "sway", "heave", "roll", "pitch", "yaw"]
 Statistic = Literal["peak_to_peak", "zero_to_peak", "significant_amplitude"]
+Channel = Literal["surge", "sway", "heave", "roll", "pitch", "yaw", "ukc"]
+"""What an alarm event is about: a DOF, or ``ukc`` (the under-keel clearance alarm)."""
+EventStatistic = Literal["peak_to_peak", "zero_to_peak", "significant_amplitude", "minimum"]
+"""An event's statistic: a motion criterion's, or ``minimum`` (the least UKC, ``ukc``)."""
 EventType = Literal[EVENT_TYPES]  # type: ignore[valid-type]
 
 
@@ -61,7 +65,10 @@ def preset_out(p: Preset) -> PresetOut:
 class SettingsIn(BaseModel):
     """A berth's own alarm settings (prototype seconds); a field left out = the default:
     warning_fraction 0.8, hold_s 30, clear_hold_s 60, hysteresis 0.1, no_data_timeout_s 60,
-    window_s 600, min_coverage 0.8."""
+    window_s 600, min_coverage 0.8; for the under-keel clearance alarm (a berth with UKC
+    settings and a threshold) ukc_warning_margin_m 0.5 (prototype m: warning below the
+    threshold plus this) and ukc_window_s 60 (the least UKC over this window is judged).
+    Holds, hysteresis, timeout and coverage apply to the UKC alarm as well."""
 
     model_config = ConfigDict(extra="forbid")
     warning_fraction: float | None = Field(default=None, gt=0, lt=1)
@@ -71,6 +78,8 @@ class SettingsIn(BaseModel):
     no_data_timeout_s: float | None = Field(default=None, gt=0)
     window_s: float | None = Field(default=None, gt=0)
     min_coverage: float | None = Field(default=None, gt=0, le=1)
+    ukc_warning_margin_m: float | None = Field(default=None, gt=0)
+    ukc_window_s: float | None = Field(default=None, gt=0)
 
 
 class CriteriaIn(BaseModel):
@@ -97,17 +106,18 @@ class CriteriaOut(BaseModel):
 
 
 class EventOut(BaseModel):
-    """A transition of a berth's alarm state for one DOF (``t_s`` on the source's clock:
-    POSIX seconds live, seconds into the video for a recording)."""
+    """A transition of a berth's alarm state for one DOF, or for its under-keel clearance
+    (``dof`` ``ukc``, ``statistic`` ``minimum``, m) (``t_s`` on the source's clock: POSIX
+    seconds live, seconds into the video for a recording)."""
 
     id: int
     berth_id: int
     source_id: int | None
     origin: Literal["live", "recording"]
-    dof: Dof
+    dof: Channel
     from_state: State
     to_state: State
-    statistic: Statistic
+    statistic: EventStatistic
     value: float | None
     threshold: float | None
     criterion: float
@@ -125,7 +135,7 @@ def event_out(e: AlarmEvent) -> EventOut:
     return EventOut(id=e.id, berth_id=e.berth_id, source_id=e.source_id, origin=e.origin,
                     dof=e.dof, from_state=e.from_state, to_state=e.to_state,
                     statistic=e.statistic, value=e.value, threshold=e.threshold,
-                    criterion=e.criterion, unit=DOF_UNITS[e.dof], window_s=e.window_s,
+                    criterion=e.criterion, unit=CHANNEL_UNITS[e.dof], window_s=e.window_s,
                     t_s=e.t_s, at=e.at, acknowledged_by=e.acknowledged_by, ack_by=e.ack_by,
                     ack_note=e.ack_note, ack_at=e.ack_at)
 
@@ -135,7 +145,7 @@ class EventFilters(BaseModel):
     until`` (ISO 8601; a time without offset is UTC)."""
 
     berth_id: int | None = None
-    dof: Dof | None = None
+    dof: Channel | None = None
     state: State | None = None
     origin: Literal["live", "recording"] | None = None
     source_id: int | None = None
@@ -157,7 +167,7 @@ class EventPage(BaseModel):
 class DofStateOut(BaseModel):
     """The live state of one judged DOF: ``no_data`` until a live stream measured it."""
 
-    dof: Dof
+    dof: Channel
     state: State
     since: datetime | None
     acknowledged: bool

@@ -24,6 +24,10 @@ window; no hysteresis: there is no previous level to hold on to).
 
 The machine emits :class:`Transition` events and :class:`Acknowledgement` records; storing
 them (with who and when) is the caller's business. All times are seconds on one clock.
+
+The same machinery judges a **lower** limit (the under-keel clearance, ``criteria.ukc``): a
+subclass gives its own levels and comparisons (:meth:`AlarmMachine._levels`,
+``_exceeds``, ``_clears``); holds, timeouts and acknowledgements are shared.
 """
 
 from __future__ import annotations
@@ -64,6 +68,12 @@ class AlarmSettings:
         Length of the sliding window of the statistics (> 0); PIANC practice: 5-10 min.
     min_coverage : float
         Fraction of the window that must hold measured samples for a value, 0 < c <= 1.
+    ukc_warning_margin_m : float
+        Under-keel clearance (``criteria.ukc``): early warning when the UKC is less than
+        the threshold plus this margin, **prototype** metres (> 0).
+    ukc_window_s : float
+        Under-keel clearance: the value judged is the least UKC over a trailing window of
+        this length (> 0), so that the dips of a rolling vessel add up to a held condition.
     """
 
     warning_fraction: float = 0.8
@@ -73,6 +83,8 @@ class AlarmSettings:
     no_data_timeout_s: float = 60.0
     window_s: float = 600.0
     min_coverage: float = 0.8
+    ukc_warning_margin_m: float = 0.5
+    ukc_window_s: float = 60.0
 
     def __post_init__(self) -> None:
         checks = (("warning_fraction", 0.0 < self.warning_fraction < 1.0, "in (0, 1)"),
@@ -81,7 +93,9 @@ class AlarmSettings:
                   ("hysteresis", 0.0 <= self.hysteresis < 1.0, "in [0, 1)"),
                   ("no_data_timeout_s", self.no_data_timeout_s > 0.0, "> 0 s"),
                   ("window_s", self.window_s > 0.0, "> 0 s"),
-                  ("min_coverage", 0.0 < self.min_coverage <= 1.0, "in (0, 1]"))
+                  ("min_coverage", 0.0 < self.min_coverage <= 1.0, "in (0, 1]"),
+                  ("ukc_warning_margin_m", self.ukc_warning_margin_m > 0.0, "> 0 m"),
+                  ("ukc_window_s", self.ukc_window_s > 0.0, "> 0 s"))
         for name, ok, expected in checks:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
@@ -171,13 +185,25 @@ class AlarmMachine:
         self.state = state
         self.last_transition: Transition | None = None
         self.acknowledgement: Acknowledgement | None = None
-        s, limit = self.settings, criterion.limit
-        self._up = {"warning": s.warning_fraction * limit, "alarm": limit}
-        self._down = {level: up * (1.0 - s.hysteresis) for level, up in self._up.items()}
+        self._up, self._down = self._levels()
         self._above: dict[str, float | None] = {"warning": None, "alarm": None}
         self._below: dict[str, float | None] = {"warning": None, "alarm": None}
         self._t_last: float | None = None
         self._t_measured: float | None = None
+
+    def _levels(self) -> tuple[dict[str, float], dict[str, float]]:
+        """``(raise, clear)`` thresholds of the warning and alarm levels (an upper limit)."""
+        s, limit = self.settings, self.criterion.limit
+        up = {"warning": s.warning_fraction * limit, "alarm": limit}
+        return up, {level: value * (1.0 - s.hysteresis) for level, value in up.items()}
+
+    def _exceeds(self, v: float, level: str) -> bool:
+        """Whether ``v`` is past the raising threshold of ``level``."""
+        return v >= self._up[level]
+
+    def _clears(self, v: float, level: str) -> bool:
+        """Whether ``v`` is past the clearing threshold of ``level``."""
+        return v < self._down[level]
 
     def _advance(self, t_s: float) -> float:
         t = float(t_s)
@@ -209,9 +235,9 @@ class AlarmMachine:
     def _track(self, t: float, v: float) -> None:
         for level in ("warning", "alarm"):
             self._above[level] = (self._above[level] if self._above[level] is not None else t) \
-                if v >= self._up[level] else None
+                if self._exceeds(v, level) else None
             self._below[level] = (self._below[level] if self._below[level] is not None else t) \
-                if v < self._down[level] else None
+                if self._clears(v, level) else None
 
     def _lost(self, t: float) -> tuple[bool, Transition | None]:
         """Whether measurement is lost at ``t``, and the transition to ``no_data`` if new."""
@@ -222,7 +248,7 @@ class AlarmMachine:
 
     def _raw_level(self, t: float, v: float) -> Transition:
         for level in ("alarm", "warning"):
-            if v >= self._up[level]:
+            if self._exceeds(v, level):
                 return self._emit(t, level, v, self._up[level])
         return self._emit(t, "normal", v, self._up["warning"])
 

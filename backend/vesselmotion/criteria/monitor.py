@@ -8,6 +8,9 @@ windows and the state machines on the **input clock** with every duration divide
 sqrt(N) (a 10-minute prototype window is 1 minute of a 1:100 model's record). Transition
 and acknowledgement times are thus on the clock of the samples given; values and criteria
 are prototype values.
+
+A berth with UKC inputs (``BerthConfig.ukc``) also judges its under-keel clearance
+(``criteria.ukc``): one more machine, under the channel name ``ukc``, fed the same samples.
 """
 
 from __future__ import annotations
@@ -22,11 +25,12 @@ from ..motion.series import DOFS, MotionSeries
 from .errors import CriteriaError
 from .machine import Acknowledgement, AlarmMachine, AlarmSettings, Transition
 from .presets import Criterion
+from .ukc import UKC_CHANNEL, UkcConfig, UkcJudge
 from .windows import SlidingWindow
 
 __all__ = ["BerthConfig", "BerthMonitor", "settings_on_input_clock"]
 
-_DURATIONS = ("hold_s", "clear_hold_s", "no_data_timeout_s", "window_s")
+_DURATIONS = ("hold_s", "clear_hold_s", "no_data_timeout_s", "window_s", "ukc_window_s")
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,8 @@ class BerthConfig:
     sample_period_s : float or None
         Nominal spacing of the samples on the input clock (e.g. 1/fps); None = estimate
         it from the samples (see ``windows``).
+    ukc : UkcConfig or None
+        The berth's UKC inputs and threshold (motions' scale); None = no UKC alarm.
     """
 
     berth: str
@@ -53,6 +59,7 @@ class BerthConfig:
     settings: AlarmSettings = field(default_factory=AlarmSettings)
     scale: float = 1.0
     sample_period_s: float | None = None
+    ukc: UkcConfig | None = None
 
     def __post_init__(self) -> None:
         length_factor(self.scale)  # raises ValueError with the reason for a bad scale
@@ -75,7 +82,11 @@ class BerthMonitor:
     config : BerthConfig
         Criteria, settings and scale.
     states : Mapping[str, str], optional
-        DOF -> last stored state, to resume after a restart (default: ``no_data``).
+        DOF (or ``ukc``) -> last stored state, to resume after a restart (default:
+        ``no_data``).
+
+    ``machines`` maps each judged DOF, and ``ukc`` when the berth has UKC inputs, to its
+    machine.
     """
 
     def __init__(self, config: BerthConfig, states: Mapping[str, str] | None = None) -> None:
@@ -85,17 +96,22 @@ class BerthMonitor:
         self._window = SlidingWindow(clock.window_s, len(DOFS), clock.min_coverage,
                                      config.sample_period_s)
         states = dict(states or {})
-        unknown = set(states) - set(config.criteria)
+        unknown = set(states) - set(config.criteria) - ({UKC_CHANNEL} if config.ukc else set())
         if unknown:
             raise CriteriaError("states given for DOFs without a criterion: "
                                 f"{', '.join(sorted(unknown))}")
-        self.machines = {dof: AlarmMachine(config.berth, config.criteria[dof], clock,
-                                           states.get(dof, "no_data"))
-                         for dof in DOFS if dof in config.criteria}
+        self.machines: dict[str, AlarmMachine] = {
+            dof: AlarmMachine(config.berth, config.criteria[dof], clock, states.get(dof, "no_data"))
+            for dof in DOFS if dof in config.criteria}
+        self.ukc: UkcJudge | None = None
+        if config.ukc is not None:
+            self.ukc = UkcJudge(config.berth, config.ukc, clock, config.scale,
+                                config.sample_period_s, states.get(UKC_CHANNEL, "no_data"))
+            self.machines[UKC_CHANNEL] = self.ukc.machine
 
     @property
     def states(self) -> dict[str, str]:
-        """DOF -> current state."""
+        """DOF (and ``ukc``) -> current state."""
         return {dof: m.state for dof, m in self.machines.items()}
 
     def push(self, t_s: float, motions: np.ndarray | list[float]) -> list[Transition]:
@@ -112,15 +128,21 @@ class BerthMonitor:
         if row.shape[0] != len(DOFS):
             raise CriteriaError(f"a sample has {len(DOFS)} motions ({', '.join(DOFS)}), "
                                 f"got {row.shape[0]}")
+        events = []
+        if self.ukc is not None:  # from the motions at the input's scale, like its inputs
+            ukc_event = self.ukc.push(t_s, row)
         row[:3] *= self._length
         self._window.push(t_s, row)
-        events = []
         for dof, machine in self.machines.items():
+            if dof == UKC_CHANNEL:
+                continue
             k = DOFS.index(dof)
             value = self._window.statistic(machine.criterion.statistic, k)
             event = machine.update(t_s, value, measured=bool(np.isfinite(row[k])))
             if event is not None:
                 events.append(event)
+        if self.ukc is not None and ukc_event is not None:
+            events.append(ukc_event)
         return events
 
     def tick(self, t_s: float) -> list[Transition]:
@@ -146,7 +168,7 @@ class BerthMonitor:
         return events
 
     def acknowledge(self, dof: str, by: str, note: str, at_s: float) -> Acknowledgement:
-        """Acknowledge ``dof``'s current state (see ``AlarmMachine.acknowledge``)."""
+        """Acknowledge ``dof``'s (or ``ukc``'s) current state (``AlarmMachine.acknowledge``)."""
         if dof not in self.machines:
             raise CriteriaError(f"berth {self.config.berth} has no criterion for {dof!r}; "
                                 f"judged: {', '.join(self.machines)}")

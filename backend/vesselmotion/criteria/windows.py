@@ -141,7 +141,11 @@ class SlidingWindow:
         channel : int
             Which value of the samples.
         """
-        function = statistic_function(name)
+        return self.reduce(statistic_function(name), channel)
+
+    def reduce(self, function, channel: int = 0) -> float | None:  # noqa: ANN001 - a callable
+        """``function(samples)`` of ``channel``'s window (NaN = not measured), or None when
+        the window has too little data (the coverage rule of :meth:`statistic`)."""
         if self.coverage(channel) < self.min_coverage * (1.0 - 1e-9):  # 0.8 * 10 may round up
             return None
         value = float(function(self._x[channel, self._start:self._end]))

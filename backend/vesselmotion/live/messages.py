@@ -11,6 +11,7 @@
   operator acknowledged it (``kind`` = ``acknowledged``): ``event_id``, ``dof``,
   ``from_state``, ``to_state``, ``statistic``, ``value``, ``threshold``, ``criterion``
   (prototype m or deg, ``unit``; value and threshold ``null`` for no_data), ``window_s``,
+  (``dof`` ``ukc``: the under-keel clearance alarm, ``statistic`` ``minimum``, m),
   ``t`` (POSIX seconds), ``at`` (ISO 8601 UTC), ``ack_by``, ``ack_at``, ``ack_note``.
 """
 
@@ -19,7 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..ingest.stream_parts import SAMPLE_FIELDS, Gap, Row
-from ..motion.series import DOF_UNITS
+from ..criteria.ukc import CHANNEL_UNITS
 
 __all__ = ["sample_message", "gap_message", "health_message", "alarm_message", "sample_key"]
 
@@ -62,7 +63,7 @@ def alarm_message(event: Any, kind: str = "transition") -> dict[str, Any]:
             "berth_id": event.berth_id, "event_id": event.id, "dof": event.dof,
             "from_state": event.from_state, "to_state": event.to_state,
             "statistic": event.statistic, "value": event.value, "threshold": event.threshold,
-            "criterion": event.criterion, "unit": DOF_UNITS[event.dof],
+            "criterion": event.criterion, "unit": CHANNEL_UNITS[event.dof],
             "window_s": event.window_s, "t": event.t_s, "at": event.at.isoformat(),
             "ack_by": event.ack_by, "ack_at": ack_at, "ack_note": event.ack_note}
 

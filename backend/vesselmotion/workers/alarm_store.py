@@ -7,6 +7,9 @@
   the caller's transaction: an event is never stored without its deliveries, nor the
   other way round.
 - :func:`acknowledge`: an operator's acknowledgement (who, when, note) and its deliveries.
+- :func:`ukc_config`: a berth's under-keel clearance inputs and threshold (``berth_ukc``)
+  for its UKC alarm (``criteria.ukc``); its transitions are stored like the motions', with
+  ``dof`` = ``ukc``, and their webhooks have the same event types (``motion.<state>``).
 
 Nothing here sends anything: the caller commits, then publishes on the live channel and
 hands the delivery ids to the webhook task (``workers.webhooks``).
@@ -14,6 +17,7 @@ hands the delivery ids to the webhook task (``workers.webhooks``).
 
 from __future__ import annotations
 
+import logging
 import uuid
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -25,17 +29,23 @@ from sqlalchemy.orm import Session
 
 from ..alerts.payload import (AlarmContext, acknowledgement_payload, alarm_payload,
                               event_type_of, ping_payload, transition_event_id)
-from ..criteria import (AlarmSettings, CriteriaError, Criterion, Preset, berth_criteria,
-                        load_presets)
+from ..analysis.errors import AnalysisError
+from ..analysis.ukc import HullGeometry, UkcInputs
+from ..criteria import (UKC_CHANNEL, AlarmSettings, CriteriaError, Criterion, Preset, UkcConfig,
+                        berth_criteria, load_presets)
 from ..criteria.machine import ACKNOWLEDGEABLE_STATES, Acknowledgement, Transition
 from ..db.models import AlarmEvent, WebhookSubscription
 from ..db.repositories import alarms as alarm_repo
 from ..db.repositories import berths as berth_repo
+from ..db.repositories import ukc as ukc_repo
 from ..db.repositories import webhooks as webhook_repo
 
 __all__ = ["presets", "preset_by_key", "alarm_settings_from", "BerthSetup", "berth_setup",
            "save_criteria", "dashboard_url", "EventWhere", "StoredEvent", "store_transitions",
-           "AckRefused", "acknowledge", "enqueue_event", "test_delivery", "resume_states"]
+           "AckRefused", "acknowledge", "enqueue_event", "test_delivery", "resume_states",
+           "ukc_config"]
+
+log = logging.getLogger(__name__)
 
 
 @cache
@@ -176,7 +186,7 @@ def store_transitions(session: Session, setup: BerthSetup, transitions: list[Tra
         event = alarm_repo.record_event(session, alarm_repo.EventSpec(
             berth_id=setup.berth_id, dof=t.dof, from_state=t.from_state, to_state=t.to_state,
             statistic=t.statistic, value=t.value, threshold=t.threshold, criterion=t.criterion,
-            window_s=setup.settings.window_s, t_s=t.at, at=context.utc(t.at),
+            window_s=_window_s(setup.settings, t.dof), t_s=t.at, at=context.utc(t.at),
             origin=where.origin, source_id=where.source_id))
         if event is None:
             continue
@@ -187,6 +197,10 @@ def store_transitions(session: Session, setup: BerthSetup, transitions: list[Tra
             ids = enqueue_event(session, setup.berth_id, outgoing, now)
         out.append(StoredEvent(event, ids))
     return out
+
+
+def _window_s(settings: AlarmSettings, dof: str) -> float:
+    return settings.ukc_window_s if dof == UKC_CHANNEL else settings.window_s
 
 
 def enqueue_event(session: Session, berth_id: int | None, event: webhook_repo.OutgoingEvent,
@@ -276,7 +290,30 @@ def test_delivery(session: Session, subscription: WebhookSubscription, public_ur
     return new_id
 
 
-def resume_states(session: Session, setup: BerthSetup) -> dict[str, str]:
-    """DOF -> the last stored live state, for the DOFs the berth judges now."""
-    latest = alarm_repo.latest_events(session, setup.berth_id, "live", list(setup.criteria))
+def resume_states(session: Session, setup: BerthSetup, ukc: bool = False) -> dict[str, str]:
+    """DOF -> the last stored live state, for the DOFs the berth judges now (and ``ukc``
+    when ``ukc``: the berth judges its under-keel clearance)."""
+    channels = [*setup.criteria, *([UKC_CHANNEL] if ukc else [])]
+    latest = alarm_repo.latest_events(session, setup.berth_id, "live", channels)
     return {dof: event.to_state for dof, event in latest.items()}
+
+
+def ukc_config(session: Session, berth_id: int) -> UkcConfig | None:
+    """The berth's UKC inputs and threshold (motions' scale) for its UKC alarm.
+
+    None when the berth has no UKC settings, or no ``threshold_m`` (nothing to judge), or
+    stored settings that are no longer valid (logged: the motions' alarms go on).
+    """
+    row = ukc_repo.get_ukc_settings(session, berth_id)
+    if row is None or row.threshold_m is None:
+        return None
+    levels = row.tide_levels or {}
+    try:
+        hull = HullGeometry(row.length_m, row.beam_m, row.kg_m, row.lcg_m, row.bilge_radius_m)
+        return UkcConfig(UkcInputs(row.depth_to_chart_datum_m, row.static_draft_m, hull),
+                         float(row.threshold_m), row.tide_m,
+                         tuple(float(t) for t in levels.get("t", ())),
+                         tuple(float(v) for v in levels.get("level", ())))
+    except (AnalysisError, CriteriaError) as err:
+        log.warning("berth %d: UKC not judged: %s", berth_id, err)
+        return None

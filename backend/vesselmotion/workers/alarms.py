@@ -13,6 +13,11 @@ on the live channel (an ``alarm`` message) and handed to ``dispatch`` (the webho
   machines resume; a restored state times out to ``no_data`` counting from the first
   sample), and re-reads the berth's criteria every ``refresh_s`` (a change rebuilds it,
   keeping the states).
+- Under-keel clearance: a berth with UKC settings and a ``threshold_m`` (``berth_ukc``)
+  also judges its UKC per sample (tide interpolated on the samples' clock) with a UKC
+  machine (``criteria.ukc``); its transitions are stored, published and sent like the
+  motions', with ``dof`` = ``ukc``. A change of the UKC settings rebuilds the monitor.
+  A berth without them judges no UKC.
 - ``no_data``: ticks run ``tick_lag_s`` behind the wall clock, since rows reach the
   database up to a batch interval after their capture; a row older than the monitor's
   last time (a tick or a sample) is not judged (counted in ``rows_skipped``). When a
@@ -24,7 +29,9 @@ Recordings
 :func:`evaluate_recording` judges a processed recording on its own time axis (seconds
 into the video), once its job is done, and stores the transitions with origin
 ``recording`` (replacing any from an earlier run). They are not sent as webhooks and do
-not change the berth's current state: they describe the past.
+not change the berth's current state: they describe the past. A berth with UKC settings
+has its recordings' UKC judged too (a tide levels series must then be on the recording's
+clock, seconds into the video, or its samples have no UKC: use a constant tide).
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ from typing import Any
 import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
 
-from ..criteria import BerthConfig, BerthMonitor, Transition
+from ..criteria import UKC_CHANNEL, BerthConfig, BerthMonitor, Transition, UkcConfig
 from ..db.base import utcnow
 from ..db.repositories import alarms as alarm_repo
 from ..db.repositories import samples as sample_repo
@@ -86,13 +93,22 @@ class AlarmOptions:
 
 @dataclass(frozen=True)
 class _Judge:
-    """What a berth's monitor was built from (a change of criteria, settings or scale
-    rebuilds the monitor)."""
+    """What a berth's monitor was built from (a change of criteria, settings, scale or UKC
+    inputs rebuilds the monitor)."""
 
     setup: BerthSetup
     scale: float
     sample_period_s: float | None
     vessel_name: str | None
+    ukc: UkcConfig | None = None
+
+    @property
+    def channels(self) -> set[str]:
+        """What is judged: the DOFs with a criterion, and ``ukc`` with UKC inputs."""
+        return set(self.setup.criteria) | ({UKC_CHANNEL} if self.ukc is not None else set())
+
+    def judged(self) -> str:
+        return ", ".join([*self.setup.criteria, *([UKC_CHANNEL] if self.ukc else [])]) or "no DOF"
 
 
 class _Berth:
@@ -109,7 +125,7 @@ class _Berth:
 
 def _config(judge: _Judge) -> BerthConfig:
     return BerthConfig(judge.setup.key, judge.setup.criteria, judge.setup.settings,
-                       judge.scale, judge.sample_period_s)
+                       judge.scale, judge.sample_period_s, judge.ukc)
 
 
 def _judge(session: Session, berth_id: int, source_id: int) -> _Judge | None:
@@ -120,7 +136,7 @@ def _judge(session: Session, berth_id: int, source_id: int) -> _Judge | None:
     vessel = vessel_repo.get_vessel(session, source.vessel_id)
     period = 1.0 / source.fps if source.fps else None
     return _Judge(setup, float(vessel.scale) if vessel else 1.0, period,
-                  vessel.name if vessel else None)
+                  vessel.name if vessel else None, alarm_store.ukc_config(session, berth_id))
 
 
 class LiveAlarms:
@@ -211,10 +227,10 @@ class LiveAlarms:
             judge = _judge(session, berth_id, source_id)
             if judge is None:
                 return None
-            states = alarm_store.resume_states(session, judge.setup)
+            states = alarm_store.resume_states(session, judge.setup, judge.ukc is not None)
         berth = self._berths[berth_id] = _Berth(judge, states, source_id)
-        log.info("berth %d: alarms judged on %s (resumed: %s)", berth_id,
-                 ", ".join(judge.setup.criteria) or "no DOF", states or "nothing stored")
+        log.info("berth %d: alarms judged on %s (resumed: %s)", berth_id, judge.judged(),
+                 states or "nothing stored")
         return berth
 
     def _maybe_refresh(self, berth_id: int, berth: _Berth) -> None:
@@ -225,14 +241,14 @@ class LiveAlarms:
             judge = _judge(session, berth_id, berth.source_id)
         # The stream's nominal rate is stored after its first connection: not a reason to
         # start the window again.
-        if judge is None or (judge.setup, judge.scale) == (berth.judge.setup, berth.judge.scale):
+        if judge is None or (judge.setup, judge.scale, judge.ukc) == (
+                berth.judge.setup, berth.judge.scale, berth.judge.ukc):
             return
-        states = {d: s for d, s in berth.monitor.states.items() if d in judge.setup.criteria}
+        states = {d: s for d, s in berth.monitor.states.items() if d in judge.channels}
         rebuilt = _Berth(judge, states, berth.source_id)
         rebuilt.sources, rebuilt.last_t_s = berth.sources, berth.last_t_s
         self._berths[berth_id] = rebuilt
-        log.info("berth %d: criteria changed; alarms now judged on %s", berth_id,
-                 ", ".join(judge.setup.criteria) or "no DOF")
+        log.info("berth %d: criteria changed; alarms now judged on %s", berth_id, judge.judged())
 
     def _store(self, berth: _Berth, transitions: list[Transition]) -> list[StoredEvent]:
         if not transitions:
@@ -292,13 +308,12 @@ def evaluate_recording(sessions: sessionmaker[Session], source_id: int) -> int:
         assert judge is not None
         origin_utc = source.created_at
         series = sample_repo.samples_in_range(session, source_id)
-    transitions = BerthMonitor(_config(judge)).run(series) if judge.setup.criteria else []
+    transitions = BerthMonitor(_config(judge)).run(series) if judge.channels else []
     where = EventWhere("recording", source_id, judge.vessel_name, origin_utc, "")
     with session_scope(sessions) as session:
         alarm_repo.delete_source_events(session, source_id)
         stored = alarm_store.store_transitions(session, judge.setup, transitions, where, utcnow())
-    log.info("recording %d: %d alarm transition(s) on %s", source_id, len(stored),
-             ", ".join(judge.setup.criteria) or "no criteria")
+    log.info("recording %d: %d alarm transition(s) on %s", source_id, len(stored), judge.judged())
     return len(stored)
 
 

@@ -11,8 +11,19 @@
   plus ``latest``: the last measured sample's UKC, corner and whether it is below the
   threshold, and ``configured: true``. A berth without UKC inputs answers 200 with
   ``configured: false`` and the reason (a state a live display polls, not a missing
-  resource). Poll it for a live value (the dashboard's live page does); an alarm on it is
-  not wired yet.
+  resource). Poll it for a live value (the dashboard's live page does).
+
+  ``alarm``: the berth's live UKC alarm (``criteria.ukc``; judged by the live streams when
+  a ``threshold_m`` is set): ``judged`` (false without a threshold, with ``detail``),
+  ``state`` (no_data / normal / warning / alarm; ``no_data`` until a live stream measured
+  it), ``since`` (ISO 8601 UTC of the transition into it, null before any), ``since_t_s``
+  (the same on the source's clock), ``event_id`` (the alarm event, for acknowledging it at
+  ``POST /api/v1/alarms/events/{id}/ack``), ``acknowledged``, ``alarm_below_m`` and
+  ``warning_below_m`` (the levels at the motions' scale, comparable with ``latest.ukc_m``:
+  the threshold, and the threshold plus the berth's ``ukc_warning_margin_m`` / N),
+  ``scale`` (N of the source's 1:N vessel), and ``value_prototype_m`` /
+  ``threshold_prototype_m`` (the least UKC over the alarm window and the level it was
+  compared with at that transition, prototype m; null for no_data).
 """
 
 from __future__ import annotations
@@ -24,10 +35,14 @@ from pydantic import BaseModel, ConfigDict, Field
 from ...analysis.errors import AnalysisError
 from ...analysis.report_json import clean, ukc_to_dict
 from ...analysis.ukc import CORNER_NAMES, HullGeometry, UkcInputs, UkcResult, tide_at, ukc
+from ...criteria import UKC_CHANNEL
+from ...db.repositories import alarms as alarm_repo
 from ...db.repositories import berths
 from ...db.repositories import ukc as ukc_repo
+from ...db.repositories import vessels as vessel_repo
 from ...db.repositories.samples import samples_in_range, time_span
 from ...db.repositories.sources import get_source
+from ...workers import alarm_store
 from ..access import OperatorDep, ViewerDep
 from ..deps import SessionDep
 from ..job_schemas import API_PREFIX
@@ -56,7 +71,8 @@ class UkcSettings(BaseModel):
     bilge_radius_m: float = 0.0
     tide_m: float | None = None
     tide_levels: TideLevels | None = None
-    threshold_m: float | None = None
+    threshold_m: float | None = Field(default=None, gt=0, description="least acceptable UKC, m; "
+                                      "set: the berth's streams raise a UKC alarm below it")
 
     def inputs(self) -> UkcInputs:
         """The analysis inputs; AnalysisError when a value is out of range."""
@@ -115,6 +131,24 @@ def _latest(result: UkcResult, threshold_m: float | None) -> dict | None:
             "below_threshold": None if threshold_m is None else value < threshold_m}
 
 
+def _alarm(session, berth_id: int, settings: UkcSettings, scale: float) -> dict:  # noqa: ANN001
+    if settings.threshold_m is None:
+        return {"judged": False, "state": None, "since": None,
+                "detail": "no threshold_m in the UKC settings: no UKC alarm"}
+    setup = alarm_store.berth_setup(session, berth_id)
+    margin = setup.settings.ukc_warning_margin_m
+    event = alarm_repo.latest_events(session, berth_id, "live", [UKC_CHANNEL]).get(UKC_CHANNEL)
+    return {"judged": True, "state": event.to_state if event else "no_data",
+            "since": event.at.isoformat() if event else None,
+            "since_t_s": event.t_s if event else None,
+            "event_id": event.id if event else None,
+            "acknowledged": bool(event is not None and event.ack_at is not None),
+            "alarm_below_m": settings.threshold_m,
+            "warning_below_m": settings.threshold_m + margin / scale, "scale": scale,
+            "value_prototype_m": event.value if event else None,
+            "threshold_prototype_m": event.threshold if event else None}
+
+
 @router.get("/berths/{berth_id}/ukc")
 def berth_ukc(berth_id: int, principal: ViewerDep, session: SessionDep, source_id: int | None = None,
               window_s: float = Query(600.0, gt=0, le=86400.0)) -> dict:
@@ -139,9 +173,12 @@ def berth_ukc(berth_id: int, principal: ViewerDep, session: SessionDep, source_i
     except AnalysisError as err:
         raise HTTPException(422, str(err)) from None
     body = ukc_to_dict(result, settings.threshold_m)
+    vessel = vessel_repo.get_vessel(session, source.vessel_id) if source.vessel_id else None
+    scale = float(vessel.scale) if vessel is not None else 1.0
     body.update(berth_id=berth_id, configured=True, source_id=source_id, t0_s=float(series.t_s[0]),
                 t1_s=float(series.t_s[-1]),
-                latest=_latest(result, settings.threshold_m))
+                latest=_latest(result, settings.threshold_m),
+                alarm=_alarm(session, berth_id, settings, scale))
     return clean(body)
 
 

@@ -1,4 +1,5 @@
-"""Alarm events: the transitions of a berth's alarm state per DOF, and their acknowledgement.
+"""Alarm events: the transitions of a berth's alarm state per DOF (or its under-keel
+clearance, ``dof`` = ``ukc``), and their acknowledgement.
 
 A berth's criteria live on the berth (``criteria_preset``, ``criteria_overrides``,
 ``alarm_settings``: see ``vesselmotion.workers.alarm_store``); this table keeps what the
@@ -14,7 +15,7 @@ from sqlalchemy import ForeignKey, Index, String, Text, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column
 
 from ...criteria.machine import ALARM_STATES
-from ...motion.series import DOFS
+from ...criteria.ukc import ALARM_CHANNELS
 from ..base import Base, BigId
 from ._checks import one_of
 
@@ -26,6 +27,8 @@ EVENT_ORIGINS = ("live", "recording")
 class AlarmEvent(Base):
     """A transition of one berth's alarm state for one DOF, and who acknowledged it.
 
+    ``dof`` is a DOF or ``ukc`` (the under-keel clearance: ``statistic`` ``minimum``, the
+    least UKC over the window, ``criterion`` the threshold; ``criteria.ukc``).
     ``value``, ``threshold`` and ``criterion`` are prototype values (m or deg) of
     ``statistic`` over a window of ``window_s`` prototype seconds; ``value`` and
     ``threshold`` are NULL for ``no_data``. ``t_s`` is the time on the source's clock
@@ -36,7 +39,7 @@ class AlarmEvent(Base):
 
     __tablename__ = "alarm_events"
     __table_args__ = (
-        one_of("dof", DOFS),
+        one_of("dof", ALARM_CHANNELS),
         one_of("from_state", ALARM_STATES),
         one_of("to_state", ALARM_STATES),
         one_of("origin", EVENT_ORIGINS),
