@@ -54,5 +54,18 @@ function showUkc(el, b) {
       h("dt", {}, "least in the window"), h("dd", {}, b.min_ukc_m === null ? "–" : `${fmt(b.min_ukc_m, 2)} m (${b.min_corner || "–"})`),
       latest ? [h("dt", {}, "corner"), h("dd", {}, latest.corner), h("dt", {}, "sinkage · tide"),
         h("dd", {}, `${fmt(latest.sinkage_m, 2)} m · ${fmt(latest.tide_m, 2)} m`)] : null,
-      h("dt", {}, "last sample"), h("dd", {}, latest ? new Date(latest.t_s * 1000).toLocaleTimeString() : "–")));
+      h("dt", {}, "last sample"), h("dd", {}, latest ? new Date(latest.t_s * 1000).toLocaleTimeString() : "–"),
+      alarmRows(b.alarm)));
+}
+
+// The UKC alarm (judged live on the least UKC over a window, with holds and hysteresis):
+// its state and since when; "not judged" without a threshold.
+function alarmRows(alarm) {
+  if (!alarm) return null;
+  if (alarm.judged === false) return [h("dt", {}, "alarm"), h("dd", { id: "live-ukc-alarm", class: "muted" }, "not judged")];
+  const since = alarm.since ? ` since ${new Date(alarm.since).toLocaleTimeString()}` : "";
+  const ack = alarm.acknowledged ? " (acknowledged)" : "";
+  return [h("dt", {}, "alarm"),
+    h("dd", { id: "live-ukc-alarm", dataset: { alarmState: alarm.state } },
+      h("span", { class: `status s-${alarm.state}` }, alarm.state.replace("_", " ")), `${since}${ack}`)];
 }

@@ -58,6 +58,8 @@ def test_ukc_panel_says_ok_above_and_below_threshold_under_it(page, ui_server: U
     expect(state).to_have_class("status s-normal")
     expect(page.locator("#live-ukc-value")).to_have_text(f"{expected:.2f} m")
     expect(page.locator("#live-ukc")).to_contain_text("fwd")  # the bow corners are the lowest
+    # The alarm is judged on live streams only: a stored recording leaves it at no data.
+    expect(page.locator("#live-ukc-alarm")).to_have_attribute("data-alarm-state", "no_data")
 
     _put_settings(ui_server, berth, threshold_m=expected + 0.2)
     expect(state).to_have_text("BELOW THRESHOLD", timeout=_POLL_WAIT_MS)
