@@ -3,7 +3,9 @@
 - ``GET /api/v1/alarms/presets``: the PIANC presets (ship type x cargo handling).
 - ``GET /api/v1/berths/{id}/criteria``, ``PUT`` (admin): the berth's preset, overrides and
   alarm settings, and the criteria that result.
-- ``GET /api/v1/berths/{id}/alarms/state``: the live state of each judged DOF.
+- ``GET /api/v1/berths/{id}/alarms/state``: the live state of each judged DOF, and of the
+  under-keel clearance (``dof`` ``ukc``, its event in m, statistic ``minimum``) when the
+  berth has UKC settings with a ``threshold_m``.
 - ``GET /api/v1/alarms/events`` (filters: berth_id, dof, state, origin, source_id, since,
   until; ``limit``/``offset``), ``GET /api/v1/alarms/events/{id}``.
 - ``POST /api/v1/alarms/events/{id}/ack`` (operator) ``{"note": ...}``: acknowledge the
@@ -24,6 +26,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Request
 
+from ...criteria import UKC_CHANNEL
 from ...criteria.machine import ALARM_STATES
 from ...db.repositories import alarms as alarm_repo
 from ...db.repositories import sources as source_repo
@@ -103,11 +106,21 @@ def put_criteria(berth_id: int, body: CriteriaIn, session: SessionDep,
 
 @router.get("/berths/{berth_id}/alarms/state", response_model=BerthStateOut)
 def berth_state(berth_id: int, session: SessionDep, principal: ViewerDep) -> BerthStateOut:
-    """The live state of each DOF the berth judges (``no_data`` before any measurement)."""
+    """The live state of each DOF the berth judges (``no_data`` before any measurement).
+
+    A berth with UKC settings and a ``threshold_m`` (the live streams judge its under-keel
+    clearance) has one more entry after the DOFs: ``dof`` ``ukc``, from its last live UKC
+    event (``unit`` m, ``statistic`` ``minimum``: the least UKC over ``ukc_window_s``,
+    prototype), ``no_data`` before any; it counts towards ``worst`` like a DOF. Without a
+    threshold (or with stored UKC settings no longer valid) there is no ``ukc`` entry.
+    """
     setup = _setup(session, berth_id)
-    latest = alarm_repo.latest_events(session, berth_id, "live", list(setup.criteria))
+    channels = list(setup.criteria)
+    if alarm_store.ukc_config(session, berth_id) is not None:
+        channels.append(UKC_CHANNEL)
+    latest = alarm_repo.latest_events(session, berth_id, "live", channels)
     dofs = []
-    for dof in setup.criteria:
+    for dof in channels:
         event = latest.get(dof)
         dofs.append(DofStateOut(
             dof=dof, state=event.to_state if event else "no_data",

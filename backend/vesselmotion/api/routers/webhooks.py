@@ -11,6 +11,9 @@ Admins only (a subscription's URL may carry the receiver's own token):
   round of the retry schedule and the same ``webhook-id`` (409 while it is being sent).
 - ``GET/POST /api/v1/webhook-allowlist``, ``DELETE /api/v1/webhook-allowlist/{id}``: the
   CIDRs and host names webhooks may reach although they are not public.
+
+An alarm event's ``dof`` is a DOF name or ``ukc`` (the berth's under-keel clearance alarm,
+``statistic`` ``minimum``, ``unit`` m): the payloads are described in ``PAYLOAD_DOC``.
 """
 
 from __future__ import annotations
@@ -39,7 +42,10 @@ router = APIRouter(prefix=API_PREFIX, tags=["webhooks"])
 PAYLOAD_DOC = """
 **Events**: `motion.no_data`, `motion.normal`, `motion.warning`, `motion.alarm` (a berth's
 alarm state of one DOF changed, live streams only), `motion.acknowledged` (an operator
-acknowledged it), `webhook.test` (the test button).
+acknowledged it), `webhook.test` (the test button). The berth's under-keel clearance
+alarm (a berth with UKC settings and a `threshold_m`) sends the same event types with
+`dof` `ukc`, `statistic` `minimum` (the least UKC over the berth's `ukc_window_s`) and
+`unit` `m` (prototype metres; `criterion` is the threshold).
 
 **Payload** (Standard Webhooks envelope; prototype values in `unit` of `statistic` over the
 berth's window; `value`/`threshold` null for no_data; `vessel` null when unknown):
