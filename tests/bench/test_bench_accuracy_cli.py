@@ -11,7 +11,9 @@ ROWS = ("sqpnp+lm+weighted, all targets", "posit (the study's), all", "default, 
         "default, the two cubes only", "default, superstructure only", "default + model-based edge refinement",
         "default + RTS smoother (6.5 Hz)",
         "low-contrast clip (contrast 0.5)", "640x360 clip", "markers clip: 3 ArUco, unaided",
-        "markers clip: 3 ArUco, seeded", "lab recording crf 16 (", "lab recording crf 16, unseeded")
+        "markers clip: 3 ArUco, seeded", "lab recording crf 16 (", "lab recording crf 16, unseeded",
+        "cube_aft moved 2/0/0 mm at 0.2 s, target health", "cube_aft moved 2/0/0 mm at 0.2 s, no health",
+        "cube_fwd moved 0/0/5 mm at 0.2 s, target health", "cube_fwd moved 0/0/5 mm at 0.2 s, no health")
 
 
 @pytest.mark.slow
@@ -28,4 +30,4 @@ def test_the_table_has_every_condition_with_numbers(tmp_path):
         assert len(values) == 9 and all(0 <= v < 20 for v in values[:6]), line
         assert re.search(r"\b10/10\b", line), line
     # The clips are kept for the next run (re-used when their parameters match).
-    assert len(list(tmp_path.glob("*/video.mp4"))) == 5
+    assert len(list(tmp_path.glob("*/video.mp4"))) == 7

@@ -24,6 +24,7 @@ from ..motion.smoothing import SmootherConfig, smooth_series
 from ..vision.detect_cuboid import DetectConfig
 from ..vision.labelling import LabellingConfig
 from ..vision.pose import SolverConfig
+from ..vision.target_health import HealthConfig
 from ..vision.tracker import TrackerConfig
 
 __all__ = ["ClipFiles", "SolverRun", "run_solver", "decode_rate", "format_table", "STUDY_FIGURES"]
@@ -74,18 +75,21 @@ class SolverRun:
     label: str
     errors: DofErrors
     frames_per_s: float
+    health_events: tuple[str, ...] = ()
 
 
 def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple[str, ...] | None = None,
                viewing_side: str | None = None, unaided: bool = False,
-               smoother: SmootherConfig | None = None, model_refine: bool = False) -> SolverRun:
+               smoother: SmootherConfig | None = None, model_refine: bool = False,
+               health: bool = True) -> SolverRun:
     """Process the clip with ``solver`` (decoding included) and compare with the truth.
 
     ``targets`` restricts the vessel to the named targets (e.g. the superstructure only);
     ``viewing_side`` runs unseeded: the cubes are found by the detector in the first frame;
     ``unaided`` runs unseeded without a viewing side (markers name themselves);
     ``smoother`` compares the RTS-smoothed series instead of the raw one; ``model_refine``
-    refines each pose on the edge lines (TrackerConfig.model_refine).
+    refines each pose on the edge lines (TrackerConfig.model_refine); ``health=False``
+    turns the target-health monitor off (TrackerConfig.health).
     """
     camera = read_camera(clip.camera)
     vessel = read_vessel(clip.vessel)
@@ -98,7 +102,7 @@ def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple
         seed, detect = None, DetectConfig(labelling=LabellingConfig(viewing_side=viewing_side))
     elif unaided:
         seed = None
-    config = TrackerConfig(solver=solver, model_refine=model_refine)
+    config = TrackerConfig(solver=solver, model_refine=model_refine, health=HealthConfig(enabled=health))
     t0 = time.perf_counter()
     with open_source(clip.video) as src:
         records = measure_source(src, camera, vessel, seed, config, detect=detect)
@@ -107,7 +111,9 @@ def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple
     if smoother is not None:
         series = smooth_series(series, smoother)
     truth = read_motions(clip.truth)
-    return SolverRun(label, errors_against_truth(series, truth), len(records) / wall)
+    events = tuple(f"frame {r.index} (t = {r.t_s:.2f} s): {r.health_event.describe()}"
+                   for r in records if r.health_event is not None)
+    return SolverRun(label, errors_against_truth(series, truth), len(records) / wall, events)
 
 
 def decode_rate(video: Path) -> float:
@@ -134,6 +140,9 @@ def format_table(runs: list[SolverRun], decode_fps: float, title: str) -> str:
             f"{r.label:<{width}}" + "".join(f"{e.rmse[d]:>11.3f}" for d in DOFS)
             + f"{worst_mm:>9.2f}{worst_deg:>9.3f}{f'{e.n_compared}/{e.n_frames}':>11}{e.n_bad:>5}{r.frames_per_s:>8.1f}"
         )
+    for r in runs:
+        for ev in r.health_events:
+            lines.append(f"target health, {r.label}: {ev}")
     lines.append(f"decode only (same file, greyscale): {decode_fps:.1f} frames/s")
     lines.append(f"targets (first row): <= {TARGET_MM} mm, <= {TARGET_DEG} deg RMSE; >= 100 frames/s at 1080p; "
                  f"{STUDY_FIGURES}")

@@ -11,6 +11,7 @@ import click
 
 from ..bench.accuracy import ClipFiles, decode_rate, format_table, run_solver
 from ..motion.smoothing import SmootherConfig
+from ..synth.scene import TargetShift
 from ..vision.pose import DEFAULT_SOLVER, SolverConfig
 from . import main
 
@@ -21,7 +22,7 @@ def bench() -> None:
 
 
 def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], seed: int, crf: int,
-                 quiet: bool, scene: str = "vessel", contrast: float = 1.0) -> ClipFiles:
+                 quiet: bool, scene: str = "vessel", contrast: float = 1.0, shift=None) -> ClipFiles:
     from ..synth.presets import default_scene, marker_scene
     from ..synth.render import RenderOptions
     from ..synth.writer import render_clip
@@ -33,6 +34,8 @@ def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], s
         params["scene"] = scene
     if contrast != 1.0:
         params["contrast"] = contrast
+    if shift is not None:
+        params["shift"] = [shift.target, shift.at_s, list(shift.offset_m)]
     if clip.complete() and stamp.exists() and json.loads(stamp.read_text()) == params:
         return clip
 
@@ -42,7 +45,7 @@ def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], s
 
     make_scene = marker_scene if scene == "markers" else default_scene
     render_clip(make_scene(resolution), folder, duration_s=duration_s, fps=25.0,
-                options=RenderOptions(seed=seed, crf=crf, contrast=contrast), progress=progress)
+                options=RenderOptions(seed=seed, crf=crf, contrast=contrast), progress=progress, shift=shift)
     if not quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
     stamp.write_text(json.dumps(params))
@@ -106,6 +109,15 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
         lab_mbit = lab.video.stat().st_size * 8 / duration_s / 1e6
         runs.append(run_solver(lab, f"lab recording crf {lab_crf} ({lab_mbit:.0f} Mbit/s)", default))
         runs.append(run_solver(lab, f"lab recording crf {lab_crf}, unseeded", default, viewing_side="starboard"))
+        # A target knocked out of place half-way (vessel.json still declares it where it was):
+        # with target health the motions survive it; without, the joint solve absorbs it.
+        for target, offset_mm in (("cube_aft", (2.0, 0.0, 0.0)), ("cube_fwd", (0.0, 0.0, 5.0))):
+            shift = TargetShift(target, duration_s / 2, tuple(v / 1000 for v in offset_mm))
+            what = f"{target} moved {'/'.join(f'{v:g}' for v in offset_mm)} mm at {duration_s / 2:g} s"
+            bumped = _render_clip(Path(workdir) / f"shift-{target}-{clip_name}", duration_s, wh, seed, crf, quiet,
+                                  shift=shift)
+            runs.append(run_solver(bumped, f"{what}, target health", default))
+            runs.append(run_solver(bumped, f"{what}, no health", default, health=False))
     title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264 crf {crf} ({mbit:.1f} Mbit/s), {duration_s:g} s at 25 fps, "
              f"seed {seed}; two 80 mm cubes + meshed bridge, seeded; RMSE vs truth at model scale")
     click.echo(format_table(runs, decode_rate(clip.video), title))

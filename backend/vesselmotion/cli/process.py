@@ -128,6 +128,10 @@ def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_p
     wall = time.perf_counter() - t0
     meta = {"source": str(input_spec), "solver": solver, "scale": "model" if vessel.scale != 1 else "full size",
             "vessel": vessel.name}
+    events = [f"frame {r.index} (t = {r.t_s:.2f} s): {r.health_event.describe()}"
+              for r in records if r.health_event is not None]
+    if events:
+        meta["target_health"] = events
     series = series_from_records(records, ref, meta)
     if prototype:
         series = to_prototype(series, vessel.scale)
@@ -141,6 +145,8 @@ def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_p
         p = Path(out_path)
         write_motions(p.with_name(f"{p.stem}.smoothed{p.suffix}"), smooth_series(series, cfg), fmt=fmt)
     _summary(series, wall)
+    for event in events:
+        click.echo(f"warning: target health, {event}", err=True)
 
 
 def _summary(series, wall_s: float) -> None:

@@ -9,6 +9,7 @@ import click
 from ..synth.motions import read_poses_csv
 from ..synth.presets import default_scene, marker_scene, single_cube_scene
 from ..synth.render import RenderOptions
+from ..synth.scene import TargetShift
 from ..synth.writer import ClipSummary, render_clip, render_static
 from . import main
 
@@ -35,6 +36,24 @@ def _resolution(text: str) -> tuple[int, int]:
     if w < 16 or h < 16 or w % 2 or h % 2:
         raise click.ClickException(f"--resolution needs even sizes of at least 16 px, got {w}x{h}")
     return w, h
+
+
+def _shift(text: str | None) -> TargetShift | None:
+    """``TARGET:T_S:DX,DY,DZ`` (seconds; millimetres in vessel axes) -> TargetShift."""
+    if text is None:
+        return None
+    parts = text.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        offset = tuple(float(v) / 1000 for v in parts[2].split(","))
+        if len(offset) != 3:
+            raise ValueError
+        return TargetShift(parts[0], float(parts[1]), offset)
+    except ValueError:
+        raise click.ClickException(
+            f"--shift must be TARGET:SECONDS:DX,DY,DZ (mm, vessel axes), e.g. cube_aft:10:2,0,0; got {text!r}"
+        ) from None
 
 
 def _progress(done: int, total: int) -> None:
@@ -67,19 +86,25 @@ def _summary(s: ClipSummary, what: str) -> None:
 @click.option("--scene", "scene_name", type=click.Choice(sorted(_SCENES)), default="vessel",
               show_default=True, help="The model vessel with cubes and bridge, the model with three "
                                       "ArUco markers, or one 80 mm cube alone (static tests).")
+@click.option("--shift", "shift_text", metavar="TARGET:S:DX,DY,DZ",
+              help="Knock a target out of place at S seconds by DX,DY,DZ mm (vessel axes); vessel.json "
+                   "keeps its declared position (target-health tests).")
 def synth_command(out_dir: str, duration: float, fps: float, resolution: str, seed: int, no_glints: bool,
                   contrast: float, noise: float, blur: float, crf: int, poses_csv: str | None,
-                  scene_name: str) -> None:
+                  scene_name: str, shift_text: str | None) -> None:
     """Render a synthetic scene with exact ground truth into OUT_DIR."""
     try:
         options = RenderOptions(seed=seed, glints=not no_glints, contrast=contrast, noise_sigma_dn=noise,
                                 blur_sigma_px=blur, crf=crf)
         scene = _SCENES[scene_name](_resolution(resolution))
+        if poses_csv is not None and shift_text is not None:
+            raise click.ClickException("--shift needs a clip: it cannot be combined with --static")
         if poses_csv is not None:
             summary = render_static(scene, read_poses_csv(poses_csv), out_dir, options, _progress)
             _summary(summary, "images")
             return
-        summary = render_clip(scene, out_dir, duration, fps, options=options, progress=_progress)
+        summary = render_clip(scene, out_dir, duration, fps, options=options, progress=_progress,
+                              shift=_shift(shift_text))
     except ValueError as err:
         if hasattr(err, "source"):
             raise  # a FormatError: the command group reports it

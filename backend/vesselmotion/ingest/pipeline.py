@@ -23,6 +23,7 @@ from ..targets import Vessel
 from ..vision.camera import CameraModel
 from ..vision.detect_cuboid import DetectConfig, detect_vessel
 from ..vision.detect_markers import detect_markers
+from ..vision.target_health import HealthEvent
 from ..vision.tracker import TrackerConfig, VesselTracker
 
 __all__ = ["FrameRecord", "measure_frames", "measure_source", "series_from_records", "prefetched", "STATUS_BEFORE_SEED"]
@@ -49,7 +50,12 @@ class FrameRecord:
     n_points : int
         Points the pose used.
     target_rms_px : dict of str -> float
-        Per-target reprojection RMS (health of each target).
+        Per-target reprojection RMS.
+    target_states : dict of str -> str
+        Each target's health (``ok``, ``learning``, ``loose``, ``disagree``, ...; see
+        :mod:`vesselmotion.vision.target_health`); empty without a pose.
+    health_event : HealthEvent or None
+        A target found out of place in this frame.
     """
 
     index: int
@@ -59,6 +65,8 @@ class FrameRecord:
     rms_px: float
     n_points: int
     target_rms_px: dict = field(default_factory=dict)
+    target_states: dict = field(default_factory=dict)
+    health_event: HealthEvent | None = None
 
 
 def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed | None,
@@ -103,7 +111,8 @@ def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: 
             continue
         else:
             m = tracker.track(fr.image)
-        yield FrameRecord(fr.index, fr.t_s, m.status, m.T_cam_from_vessel, m.rms_px, m.n_points, m.target_rms_px)
+        yield FrameRecord(fr.index, fr.t_s, m.status, m.T_cam_from_vessel, m.rms_px, m.n_points, m.target_rms_px,
+                          m.target_states, m.health_event)
     if not started:
         raise TrackingError("the source ended before the seed frame" if seed is not None
                             else "the source has no decodable frame to find the targets in")

@@ -12,14 +12,14 @@ meets a convex body in one interval, which decides occlusion of the truth points
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..targets import CUBOID_CORNER_NAMES, CUBOID_FACES, Target, Vessel
 from ..vision.camera import CameraModel
 
-__all__ = ["Body", "Surface", "Lighting", "Scene", "cuboid_body", "prism_body"]
+__all__ = ["Body", "Surface", "Lighting", "Scene", "TargetShift", "cuboid_body", "prism_body", "shifted_scene"]
 
 _PLANAR_TOL_M = 1e-6
 
@@ -261,3 +261,40 @@ class Scene:
                 if pname not in pts or not np.allclose(pts[pname], b.vertices_m[k], atol=1e-12):
                     raise ValueError(f"body {b.name!r}: vertex {k} ({pname!r}) is not the point of "
                                      f"target {b.target!r}")
+
+
+@dataclass(frozen=True)
+class TargetShift:
+    """A target knocked out of place on deck during a clip (for target-health tests).
+
+    From ``at_s`` on, the body of target ``target`` (and its points) sits ``offset_m``
+    (vessel axes, metres) from where the vessel file declares it; the vessel file written
+    with the clip keeps the declared position.
+    """
+
+    target: str
+    at_s: float
+    offset_m: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        off = np.asarray(self.offset_m, dtype=float).reshape(-1)
+        if off.shape != (3,) or not np.all(np.isfinite(off)):
+            raise ValueError(f"a target shift's offset must be 3 finite numbers (m), got {self.offset_m!r}")
+        if not np.isfinite(self.at_s):
+            raise ValueError(f"a target shift's time must be finite, got {self.at_s!r}")
+
+
+def shifted_scene(scene: Scene, shift: TargetShift) -> Scene:
+    """The scene with ``shift.target``'s body and points moved by ``shift.offset_m``."""
+    off = np.asarray(shift.offset_m, dtype=float)
+    names = [t.name for t in scene.vessel.targets]
+    if shift.target not in names:
+        raise ValueError(f"cannot shift target {shift.target!r}: the scene's targets are {', '.join(names)}")
+    targets = tuple(
+        replace(t, points_m={k: p + off for k, p in t.points_m.items()},
+                position_m=None if t.position_m is None else t.position_m + off)
+        if t.name == shift.target else t for t in scene.vessel.targets)
+    bodies = tuple(
+        Body(b.name, b.vertices_m + off, b.faces, b.albedo_rgb, b.layer, b.clip_at_water, b.target, b.point_names)
+        if b.target == shift.target else b for b in scene.bodies)
+    return replace(scene, vessel=replace(scene.vessel, targets=targets), bodies=bodies)

@@ -29,7 +29,7 @@ from ..formats.mesh import write_obj
 from ..formats.vessel import write_vessel_json
 from .motions import SineMotion, T_earth_from_vessel, random_motion, truth_series
 from .render import FrameRenderer, RenderOptions
-from .scene import Scene
+from .scene import Scene, TargetShift, shifted_scene
 from .truth import TruthPoints
 
 __all__ = ["frame_rate", "H264Writer", "BackgroundEncoder", "ClipSummary", "render_clip", "render_static",
@@ -209,16 +209,22 @@ def _write_truth(out: Path, scene: Scene, run: _Run, truths: list[TruthPoints], 
 
 
 def _render_video(renderer: FrameRenderer, run: _Run, path: Path, rate: Fraction,
-                  progress: Callable[[int, int], None] | None) -> list[TruthPoints]:
-    """Render and encode every frame (encoding in a thread); returns the truth of each."""
+                  progress: Callable[[int, int], None] | None,
+                  shifted: tuple[float, FrameRenderer] | None = None) -> list[TruthPoints]:
+    """Render and encode every frame (encoding in a thread); returns the truth of each.
+
+    ``shifted = (at_s, renderer)``: frames from ``at_s`` on come from that renderer (a
+    target knocked out of place).
+    """
     opt = renderer.options
     w, h = renderer.scene.camera.image_size_wh
     buf = np.empty((h, w, 3), np.float32)
     truths = []
     with BackgroundEncoder(H264Writer(path, (w, h), rate, opt.crf, opt.preset)) as video:
         for k, (t, T) in enumerate(zip(run.t_s, run.T_ev)):
-            video.write(renderer.finish(renderer.render(T, t, out=buf), k))
-            truths.append(renderer.truth(T))
+            r = shifted[1] if shifted is not None and t >= shifted[0] else renderer
+            video.write(r.finish(r.render(T, t, out=buf), k))
+            truths.append(r.truth(T))
             if progress is not None:
                 progress(k + 1, len(run.t_s))
     return truths
@@ -226,7 +232,8 @@ def _render_video(renderer: FrameRenderer, run: _Run, path: Path, rate: Fraction
 
 def render_clip(scene: Scene, out_dir, duration_s: float = 10.0, fps: float = 25.0, *,
                 motion: SineMotion | None = None, options: RenderOptions = RenderOptions(),
-                progress: Callable[[int, int], None] | None = None) -> ClipSummary:
+                progress: Callable[[int, int], None] | None = None,
+                shift: TargetShift | None = None) -> ClipSummary:
     """Render a clip of the scene moving with ``motion`` and write it with its ground truth.
 
     Parameters
@@ -242,6 +249,9 @@ def render_clip(scene: Scene, out_dir, duration_s: float = 10.0, fps: float = 25
         Defaults to ``random_motion(options.seed)``.
     options : RenderOptions
     progress : callable(done, total), optional
+    shift : TargetShift, optional
+        A target knocked out of place during the clip; vessel.json keeps its declared
+        position, truth_points.npz has where its points really are.
     """
     rate = frame_rate(fps)
     if not (duration_s > 0):
@@ -253,8 +263,12 @@ def render_clip(scene: Scene, out_dir, duration_s: float = 10.0, fps: float = 25
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    truths = _render_video(FrameRenderer(scene, options), run, out / "video.mp4", rate, progress)
+    shifted = None if shift is None else (float(shift.at_s), FrameRenderer(shifted_scene(scene, shift), options))
+    truths = _render_video(FrameRenderer(scene, options), run, out / "video.mp4", rate, progress, shifted)
     meta = {"source": "vesselmotion synth (ground truth)", "seed": options.seed, "scale": "model"}
+    if shift is not None:
+        meta["shift"] = (f"{shift.target} moved by {', '.join(f'{1000 * v:g}' for v in shift.offset_m)} mm "
+                         f"from t = {shift.at_s:g} s")
     _write_truth(out, scene, run, truths, meta)
     write_seed_json(out / "seed.json", seed_from_truth(truths[0], 0, np.random.default_rng([options.seed, 0x5EED])))
     elapsed = time.perf_counter() - start

@@ -12,7 +12,7 @@ good pose with a wider search.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -23,9 +23,13 @@ from .camera import CameraModel
 from .joint import refine_pose_weighted
 from .pose import SolverConfig, solve_pose
 from .model_refine import EdgeObs, refine_pose_on_edges
+from .target_health import HealthConfig, HealthEvent, TargetHealthMonitor
 from .target_measure import CuboidMeasurer, KltMeasurer, PointObs, measure_cuboid_edges
 
-__all__ = ["TrackerConfig", "FrameMeasurement", "VesselTracker"]
+__all__ = ["TrackerConfig", "FrameMeasurement", "VesselTracker", "STATUS_TARGETS_DISAGREE"]
+
+STATUS_TARGETS_DISAGREE = "targets_disagree"
+"""Status of a frame whose targets moved against each other (which one is not known yet)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,10 @@ class TrackerConfig:
         After the corner solve, refine the pose on the measured edge lines themselves
         (:mod:`~vesselmotion.vision.model_refine`: every visible model edge laid onto its
         image line, KLT points alongside). Needs ``weighted``.
+    health : HealthConfig
+        Target health: the targets compared with each other pair by pair, a target that
+        moved on deck flagged and (by default) left out of the solve from then on
+        (:mod:`~vesselmotion.vision.target_health`).
     """
 
     solver: SolverConfig = field(default_factory=SolverConfig)
@@ -73,6 +81,7 @@ class TrackerConfig:
     weighted: bool = True
     resample_px: float = 0.6
     model_refine: bool = False
+    health: HealthConfig = field(default_factory=HealthConfig)
 
 
 @dataclass(frozen=True)
@@ -89,7 +98,13 @@ class FrameMeasurement:
     points : tuple of PointObs
         The points used by the pose (after outlier rejection).
     target_rms_px : dict of str -> float
-        Reprojection RMS per target: a target that came loose stands out here.
+        Reprojection RMS per target.
+    target_states : dict of str -> str
+        Each target's health (:meth:`TargetHealthMonitor.update`): ``learning``, ``ok``,
+        ``loose``, ``disagree``, ``unmeasured`` or ``excluded``; empty for a frame without
+        a pose.
+    health_event : HealthEvent or None
+        A target found out of place in this frame.
     """
 
     status: str
@@ -97,6 +112,8 @@ class FrameMeasurement:
     rms_px: float
     points: tuple[PointObs, ...] = ()
     target_rms_px: dict = field(default_factory=dict)
+    target_states: dict = field(default_factory=dict)
+    health_event: HealthEvent | None = None
 
     @property
     def n_points(self) -> int:
@@ -134,6 +151,7 @@ class VesselTracker:
         self._last: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._lost_run = 0
+        self.health = TargetHealthMonitor(self.config.health)
 
     # ------------------------------------------------------------------ public
     def initialise(self, image: np.ndarray, seed_targets: dict) -> FrameMeasurement:
@@ -155,6 +173,7 @@ class VesselTracker:
         T = _T(est.R, est.t)
         for m in self._cuboids:
             m.reset_polarity()
+        self.health.reset()
         for radius in (self.config.acquire_radius_px, self.config.search_radius_px, 2.0):
             result = self._measure_and_solve(image, T, radius)
             if result.T_cam_from_vessel is None:
@@ -171,7 +190,7 @@ class VesselTracker:
                 f"{result.n_points} points): check the seed and the camera calibration"
             )
         self._last, self._prev, self._lost_run = result.T_cam_from_vessel, None, 0
-        return self._report(result)
+        return self._report(self._watch(result))
 
     def track(self, image: np.ndarray) -> FrameMeasurement:
         """Measure the next frame."""
@@ -189,7 +208,7 @@ class VesselTracker:
             self._prev = self._last if self._lost_run == 0 else None
             self._last = result.T_cam_from_vessel
             self._lost_run = 0
-            return self._report(result)
+            return self._report(self._watch(result))
         self._prev = None
         self._lost_run += 1
         return result
@@ -215,10 +234,27 @@ class VesselTracker:
         b = self.camera.project_pose(X, T[:3, :3], T[:3, 3])
         return float(np.max(np.linalg.norm(a - b, axis=1)))
 
+    def _watch(self, result: FrameMeasurement) -> FrameMeasurement:
+        """The targets' health judged on a good frame's tracking pose."""
+        T = result.T_cam_from_vessel
+        states, event = self.health.update(self.camera, T[:3, :3], T[:3, 3], result.points)
+        if "disagree" in states.values():
+            # Targets moved against each other and which one is not known: the pose is
+            # suspect, a marked gap is better (tracking goes on from it all the same).
+            return replace(result, status=STATUS_TARGETS_DISAGREE, T_cam_from_vessel=None,
+                           target_states=states, health_event=event)
+        # Tracking goes on from the solved pose; the reported one carries the hand-over
+        # correction once a target is left out (TargetHealthMonitor.corrected).
+        return replace(result, T_cam_from_vessel=self.health.corrected(T), target_states=states,
+                       health_event=event)
+
     def _measure(self, image, T, radius) -> tuple[list[PointObs], list[EdgeObs]]:
-        obs, edges = measure_cuboid_edges(image, self._cuboids, T, radius, with_edges=self.config.model_refine)
+        out = self.health.excluded
+        cuboids = [m for m in self._cuboids if m.target.name not in out]
+        obs, edges = measure_cuboid_edges(image, cuboids, T, radius, with_edges=self.config.model_refine)
         for k in self._klt:
-            obs.extend(k.measure(image, T))
+            if k.target.name not in out:
+                obs.extend(k.measure(image, T))
         return obs, edges
 
     def _measure_and_solve(self, image, T_pred, radius) -> FrameMeasurement:
@@ -276,22 +312,23 @@ class VesselTracker:
         ``solver_failed``, a gap rather than a wrong measurement.
         """
         solver = self.config.solver
-        if solver == self._tracking_solver:
+        if solver == self._tracking_solver or tracked.T_cam_from_vessel is None:
             return tracked
         X = np.array([o.xyz_m for o in tracked.points])
         uv = np.array([o.xy_px for o in tracked.points])
         try:
             est = solve_pose(X, uv, self.camera, solver)
         except PoseError:
-            return FrameMeasurement("solver_failed", None, float("nan"), tracked.points, tracked.target_rms_px)
+            return replace(tracked, status="solver_failed", T_cam_from_vessel=None, rms_px=float("nan"))
         T = _T(est.R, est.t)
         T_ls = tracked.T_cam_from_vessel
         far_m = float(np.linalg.norm(T[:3, 3] - T_ls[:3, 3])) > self.config.max_step_m
         far_deg = float(np.degrees(rotation_angle(T[:3, :3], T_ls[:3, :3]))) > self.config.max_step_deg
         res = np.asarray(est.residuals_px, dtype=float)
         if far_m or far_deg:
-            return FrameMeasurement("solver_failed", None, est.rms_px, tracked.points, _per_target_rms(tracked.points, res))
-        return FrameMeasurement("ok", T, est.rms_px, tracked.points, _per_target_rms(tracked.points, res))
+            return replace(tracked, status="solver_failed", T_cam_from_vessel=None, rms_px=est.rms_px,
+                           target_rms_px=_per_target_rms(tracked.points, res))
+        return replace(tracked, T_cam_from_vessel=T, rms_px=est.rms_px, target_rms_px=_per_target_rms(tracked.points, res))
 
     def _judge(self, result: FrameMeasurement, T_pred, T_last) -> FrameMeasurement:
         if result.T_cam_from_vessel is None:

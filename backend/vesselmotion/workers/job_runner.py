@@ -349,6 +349,9 @@ def _write_batches(factory: Factory, job: _Job, run: _Run, records: Iterator[Fra
     for record in records:
         if beat.stop_reason:
             return beat.stop_reason
+        if record.health_event is not None:
+            log.warning("job %d, frame %d: target health: %s", job.job_id, record.index,
+                        record.health_event.describe())
         batch.append(record)
         if len(batch) >= job.config.batch_frames:
             _write(factory, job, run, batch)
