@@ -40,6 +40,7 @@ from typing import Any
 
 from vesselmotion.db.repositories import berths, cameras, sources, vessels, webhooks
 from vesselmotion.db.session import session_scope
+from vesselmotion.live.channel import InProcessChannel
 
 T0 = 1_700_000_000.0
 SCALE = 100.0
@@ -227,3 +228,15 @@ def wait_for(condition, timeout_s: float, what: str) -> None:  # noqa: ANN001
             return
         time.sleep(0.05)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+class CapturingChannel(InProcessChannel):
+    """The in-process live channel, keeping a copy of what was published."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.published: list[tuple[int, dict]] = []
+
+    def publish(self, berth_id, message, *, keep_t_s=None) -> None:  # noqa: ANN001
+        self.published.append((berth_id, message))
+        super().publish(berth_id, message, keep_t_s=keep_t_s)

@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 from datetime import timedelta
 
 import pytest
-from alarm_support import EXPECTED, EXPECTED_TICK, T0, TICK_INDEX, add_site, rows, subscribe
+from alarm_support import CapturingChannel, EXPECTED, EXPECTED_TICK, T0, TICK_INDEX, add_site, rows, subscribe
 
 from vesselmotion.db.models import WebhookDelivery
 from vesselmotion.db.repositories import alarms as alarm_repo
@@ -29,18 +29,6 @@ from vesselmotion.workers.job_runner import run_job
 from vesselmotion.workers.streams import _Sink
 
 PUBLIC = "https://vm.example.org"
-
-
-class CapturingChannel(InProcessChannel):
-    """The in-process channel, keeping a copy of what was published."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.published: list[tuple[int, dict]] = []
-
-    def publish(self, berth_id, message, *, keep_t_s=None) -> None:  # noqa: ANN001
-        self.published.append((berth_id, message))
-        super().publish(berth_id, message, keep_t_s=keep_t_s)
 
 
 @pytest.fixture

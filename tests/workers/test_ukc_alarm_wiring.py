@@ -9,30 +9,17 @@ tests/ukc_alarm_support.py.
 from __future__ import annotations
 
 import pytest
-from alarm_support import subscribe
+from alarm_support import CapturingChannel, subscribe
 from ukc_alarm_support import EXPECTED, EXPECTED_TICK, N, TICK_T, add_ukc_site, rows, t_of
 
 from vesselmotion.db.models import WebhookDelivery
 from vesselmotion.db.repositories import alarms as alarm_repo
 from vesselmotion.db.repositories import ukc as ukc_repo
 from vesselmotion.db.session import session_factory, session_scope
-from vesselmotion.live.channel import InProcessChannel
 from vesselmotion.workers.alarms import AlarmOptions, LiveAlarms
 from vesselmotion.workers.streams import _Sink
 
 PUBLIC = "https://vm.example.org"
-
-
-class CapturingChannel(InProcessChannel):
-    """The in-process channel, keeping what was published."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.published: list[tuple[int, dict]] = []
-
-    def publish(self, berth_id, message, *, keep_t_s=None) -> None:  # noqa: ANN001
-        self.published.append((berth_id, message))
-        super().publish(berth_id, message, keep_t_s=keep_t_s)
 
 
 @pytest.fixture
