@@ -4,7 +4,8 @@ Why not ``cornerSubPix``: it is made for chessboard saddle points and is biased 
 0.2-0.8 px on the L- and Y-shaped corners of a cube (field notes). Instead, every visible
 model edge is sampled along its predicted image position; at each sample the intensity
 profile across the edge is searched for the gradient peak nearest the prediction, whose
-sub-pixel position is the centroid of the gradient over +-2 px on a 0.25-px profile;
+sub-pixel position is the gradient's centroid under a Gaussian window centred on that
+position itself (:func:`_centroid_offsets`, free of pixel-locking bias);
 the edge points are undistorted and a straight line is fitted to them by weighted total
 least squares (weights = gradient strength); corners are intersections of their edges'
 lines. Lens distortion curves straight edges in the raw image, which is why the fit is done
@@ -172,31 +173,71 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     return offset.astype(float), np.maximum(gs[rows, jj], 1e-3).astype(float), sign, valid
 
 
-#: Half-width (px) of the window over which an edge point's position is the centroid of the
-#: gradient, and the step (px) of the fine profile it is computed on.
-CENTROID_HALF_PX = 2.0
+#: The edge point's position is the centroid of the gradient under a Gaussian window of this
+#: standard deviation (px), limited to +-CENTROID_HALF_PX around the window's centre, which
+#: follows the estimate (at most CENTROID_CAP_PX from the coarse peak), on a profile of step
+#: CENTROID_STEP_PX.
+CENTROID_WINDOW_SIGMA_PX = 1.2
+CENTROID_HALF_PX = 3.0
+CENTROID_CAP_PX = 0.6
 CENTROID_STEP_PX = 0.25
+
+_K = np.arange(-(CENTROID_HALF_PX + CENTROID_CAP_PX) - 2 * CENTROID_STEP_PX - 0.5,
+               CENTROID_HALF_PX + CENTROID_CAP_PX + 2 * CENTROID_STEP_PX + 0.5 + 1e-6,
+               CENTROID_STEP_PX, dtype=np.float32)
+_N = int(round(0.5 / CENTROID_STEP_PX))  # central difference over 1 px
+_KK = _K[_N:-_N]
+_INV2 = np.float32(-0.5 / CENTROID_WINDOW_SIGMA_PX**2)
+_WINDOW0 = (np.exp(_KK * _KK * _INV2) * (np.abs(_KK) <= CENTROID_HALF_PX)).astype(np.float32)
 
 
 def _centroid_offsets(image, xy, normal, coarse, sign):
-    """Edge positions (px along the normal) as gradient centroids around the coarse peaks.
+    """Edge positions (px along the normal): gradient centroids under a window centred on them.
 
-    A centroid over +-2 px uses ~17 gradient samples where a 3-point peak fit uses 3, so it
-    averages out more of the noise and of the compression artefacts (on the H.264 benchmark
-    clip it lowered the pose errors by ~15 %). Gradients below a fifth of the window's peak are
-    ignored so that the tails of a neighbouring edge do not pull the centroid.
+    Why this estimator. A centroid over a window fixed around the coarse (whole-pixel) peak,
+    with the gradient thresholded to ignore tails, is pulled towards the window's centre by
+    up to 0.017 px for a 0.7-px blur ("pixel locking"): for an edge nearly aligned with the
+    pixel grid the pull has the same sign all along it and does not average out, and as the
+    vessel moves it comes and goes with the sub-pixel phase. Here the window is a Gaussian
+    (sigma 1.2 px, cut at +-3 px) *centred on the estimate itself*: for a symmetric gradient
+    profile the only fixed point is its centre, so the estimate is unbiased (0.0007 px on an
+    exactly rendered edge, tests/vision/test_edges_subpixel.py) and, with no threshold
+    throwing samples away, less noisy. Two steps reach the fixed point: the first with the
+    window at the coarse peak, the second re-centred, each step enlarged by the factor that
+    a Gaussian window under a Gaussian profile shrinks it by (1 / (1 - var / sigma^2), var the
+    weighted variance; exact for Gaussian profiles). The estimate stays within 0.6 px of the
+    coarse peak (the nearest strong maximum), so that a neighbouring edge cannot drag it away.
+    On the benchmark clips this lowered the RMSE by 1-7 % at crf 20 and by 18 % on the
+    laboratory-quality recording (crf 16).
     """
-    h, step = CENTROID_HALF_PX, CENTROID_STEP_PX
-    k = np.arange(-h - 2 * step - 0.5, h + 2 * step + 0.5 + 1e-6, step, dtype=np.float32)
-    base = xy + normal * coarse[:, None]
-    mx = (base[:, 0:1] + normal[:, 0:1] * k).astype(np.float32)
-    my = (base[:, 1:2] + normal[:, 1:2] * k).astype(np.float32)
+    c0 = coarse.astype(np.float32)
+    base = xy + normal * c0[:, None]
+    mx = (base[:, 0:1] + normal[:, 0:1] * _K).astype(np.float32)
+    my = (base[:, 1:2] + normal[:, 1:2] * _K).astype(np.float32)
     prof = cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
-    n = int(round(0.5 / step))  # central difference over 1 px
-    g = 0.5 * (prof[:, 2 * n:] - prof[:, :-2 * n]) * sign[:, None]
-    kk = k[n:-n]
-    w = np.clip(g - 0.2 * g.max(axis=1, keepdims=True), 0, None) * (np.abs(kk) <= h)
-    return coarse + (w * kk).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-6)
+    g = prof[:, 2 * _N:] - prof[:, :-2 * _N]
+    g *= (0.5 * np.asarray(sign, dtype=np.float32))[:, None]
+    np.maximum(g, 0, out=g)
+    d = np.zeros(len(c0), np.float32)
+    var_window = np.float32(CENTROID_WINDOW_SIGMA_PX**2)
+    for step in range(2):
+        if step == 0:
+            u = np.broadcast_to(_KK, g.shape)
+            w = g * _WINDOW0
+        else:
+            u = _KK[None, :] - d[:, None]
+            w = u * u
+            w *= _INV2
+            np.exp(w, out=w)
+            w *= g
+            w *= np.abs(u) <= CENTROID_HALF_PX
+        sw = np.maximum(w.sum(axis=1), 1e-6)
+        wu = w * u
+        delta = wu.sum(axis=1) / sw
+        var = (wu * u).sum(axis=1) / sw - delta * delta
+        delta /= np.clip(1 - var / var_window, 1 / 3, 1)
+        d = np.clip(d + delta, -CENTROID_CAP_PX, CENTROID_CAP_PX)
+    return c0 + d
 
 
 def _fit_lines(pts: np.ndarray, w: np.ndarray, seg: np.ndarray, n_seg: int):
