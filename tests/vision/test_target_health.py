@@ -102,8 +102,10 @@ def test_a_bumped_target_is_flagged_and_left_out():
     assert mon.excluded == {"aft"}
     assert log[-1][1]["aft"] == "excluded"
     assert "moved against the other targets" in event.describe()
-    # Nothing is flagged before the bump.
+    # Nothing is flagged before the bump, and the first event points back at it.
     assert all(e is None for k2, _, e, _, _ in log if k2 < 150)
+    k_first, first = next((k2, e) for k2, _, e, _, _ in log if e is not None)
+    assert abs(k_first - first.began_updates_ago - 150) <= 3
     # After the exclusion the solve follows the true pose again: the bump's pull on a solve
     # that kept every target is gone (means over the frames, the noise averaged out).
     after = [k2 > k + 1 for k2, *_ in log]

@@ -47,8 +47,10 @@ def test_the_moved_cube_is_flagged_left_out_and_the_motions_recover(shifted_clip
     assert at <= flagged <= at + 2 * health.window_frames
     assert all(r.health_event is None for r in records if r.index < at)  # nothing before the move
     assert records[-1].target_states["cube_aft"] == "excluded"
-    # Between the move and the verdict the frames are either gaps (targets disagree) or ok.
-    assert {r.status for r in records[at:flagged]} <= {"ok", STATUS_TARGETS_DISAGREE}
+    # From the move to the verdict the frames carry it: all are marked, none reported ok
+    # (the first event reaches back to where the move began).
+    assert {r.status for r in records[at:flagged + 1]} == {STATUS_TARGETS_DISAGREE}
+    assert records[at - 5].status == "ok"
     # After the verdict the motions are as good as before the move, against the truth.
     err = (series.motions - truth.motions)[:, :3]
     before = np.sqrt(np.nanmean(err[10:at] ** 2))

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import queue
 import threading
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,9 +25,10 @@ from ..vision.camera import CameraModel
 from ..vision.detect_cuboid import DetectConfig, detect_vessel
 from ..vision.detect_markers import detect_markers
 from ..vision.target_health import HealthEvent
-from ..vision.tracker import TrackerConfig, VesselTracker
+from ..vision.tracker import STATUS_TARGETS_DISAGREE, TrackerConfig, VesselTracker
 
-__all__ = ["FrameRecord", "measure_frames", "measure_source", "series_from_records", "prefetched", "STATUS_BEFORE_SEED"]
+__all__ = ["FrameRecord", "measure_frames", "measure_source", "series_from_records", "prefetched", "STATUS_BEFORE_SEED",
+           "mark_before_health_events", "health_hold"]
 
 #: Status of frames that precede the seed frame: tracking starts at the seed.
 STATUS_BEFORE_SEED = "before_seed"
@@ -125,16 +127,59 @@ def _detect(image: np.ndarray, camera: CameraModel, vessel: Vessel, detect: Dete
     return detect_vessel(image, camera, vessel, detect or DetectConfig()).targets
 
 
+#: Frames marked before the estimated start of a target's move (its uncertainty).
+ONSET_MARGIN_FRAMES = 2
+
+
+def health_hold(config: TrackerConfig | None) -> int:
+    """How many records :func:`mark_before_health_events` holds back for ``config``."""
+    return (config or TrackerConfig()).health.window_frames + 10
+
+
+def mark_before_health_events(records: Iterable[FrameRecord], hold: int) -> Iterator[FrameRecord]:
+    """Pass records on ``hold`` records late, so that a target-health event can reach back.
+
+    Target health raises its event some frames after a target moved (the change must build
+    up in its window first); the event says where the change most likely began
+    (``HealthEvent.began_updates_ago``, in measured frames). Frames from there up to the
+    event still carry the move, so a recording marks them ``targets_disagree`` too (no
+    measurement rather than a wrong one). Only frames still held are marked: live streams,
+    which publish every frame at once, do not use this.
+    """
+    held: deque[FrameRecord] = deque()
+    for rec in records:
+        ev = rec.health_event
+        if ev is not None and ev.began_updates_ago > 0:
+            # The change point is uncertain by a frame or two: mark a little earlier.
+            left = ev.began_updates_ago + ONSET_MARGIN_FRAMES
+            for k in range(len(held) - 1, -1, -1):
+                if left <= 0:
+                    break
+                old = held[k]
+                if not old.target_states:  # a frame the health monitor did not see
+                    continue
+                left -= 1
+                if old.status == "ok":
+                    held[k] = replace(old, status=STATUS_TARGETS_DISAGREE, T_cam_from_vessel=None)
+        held.append(rec)
+        while len(held) > hold:
+            yield held.popleft()
+    yield from held
+
+
 def measure_source(source: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed | None,
                    config: TrackerConfig | None = None,
                    on_record: Callable[[FrameRecord, int], None] | None = None,
                    detect: DetectConfig | None = None) -> list[FrameRecord]:
     """Measure a whole frame source, decoding in a background thread.
 
-    ``on_record(record, n_done)`` is called after each frame (progress reporting).
+    ``on_record(record, n_done)`` is called after each frame (progress reporting). Frames
+    that carried a target's move before target health raised its event are marked
+    (:func:`mark_before_health_events`).
     """
     records: list[FrameRecord] = []
-    for rec in measure_frames(prefetched(source), camera, vessel, seed, config, detect):
+    measured = measure_frames(prefetched(source), camera, vessel, seed, config, detect)
+    for rec in mark_before_health_events(measured, health_hold(config)):
         records.append(rec)
         if on_record is not None:
             on_record(rec, len(records))

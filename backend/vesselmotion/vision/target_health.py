@@ -103,12 +103,16 @@ class HealthEvent:
 
     ``state`` is ``loose`` (``targets`` holds the one that moved; it is excluded when the
     monitor excludes) or ``disagree`` (``targets`` are those of the changed pairs, which one
-    moved is not known). ``z`` is the largest pair statistic.
+    moved is not known). ``z`` is the largest pair statistic. ``began_updates_ago``: where the
+    change most likely began, counted in the monitor's updates (measured frames) before the
+    one that raised the event (0: in it); a recording can mark those frames too
+    (:func:`vesselmotion.ingest.pipeline.mark_before_health_events`).
     """
 
     state: str
     targets: tuple[str, ...]
     z: float
+    began_updates_ago: int = 0
 
     def describe(self) -> str:
         if self.state == "loose":
@@ -313,7 +317,7 @@ class TargetHealthMonitor:
         culprit = self._culprit(measured) if len(measured) >= 3 else None
         if culprit is not None:
             states[culprit] = "loose"
-            event = HealthEvent("loose", (culprit,), z_max)
+            event = HealthEvent("loose", (culprit,), z_max, self._onset(changed))
             self.events.append((self._updates, event))
             if cfg.exclude:
                 self.excluded.add(culprit)
@@ -332,9 +336,23 @@ class TargetHealthMonitor:
         if involved == self._disagree:
             return None
         self._disagree = involved
-        event = HealthEvent("disagree", involved, z_max)
+        event = HealthEvent("disagree", involved, z_max, self._onset(changed))
         self.events.append((self._updates, event))
         return event
+
+    def _onset(self, changed: dict) -> int:
+        """Updates back to where the change of the most changed pair began (a mean shift's
+        maximum-likelihood change point within the window: the split whose later part departs
+        most from the baseline, ``(n - j) m_j^T C^-1 m_j``)."""
+        pair = self._pairs[max(changed, key=changed.get)]
+        D = np.array(pair.window) - pair.centre
+        n = len(D)
+        tail = np.cumsum(D[::-1], axis=0)[::-1]  # tail[j] = sum of D[j:]
+        counts = np.arange(n, 0, -1)[:, None]
+        m = tail / counts
+        score = counts[:, 0] * np.einsum("ij,jk,ik->i", m, pair.inv_cov, m)
+        j = int(np.argmax(score))
+        return n - 1 - j
 
     def _culprit(self, measured: list[str]) -> str | None:
         """The one target whose move explains the pairs' changes, by generalised likelihood.

@@ -238,8 +238,9 @@ class VesselTracker:
         """The targets' health judged on a good frame's tracking pose."""
         T = result.T_cam_from_vessel
         states, event = self.health.update(self.camera, T[:3, :3], T[:3, 3], result.points)
-        if "disagree" in states.values():
-            # Targets moved against each other and which one is not known: the pose is
+        if "disagree" in states.values() or (event is not None and event.state == "loose"):
+            # Targets moved against each other and which one is not known, or the one that
+            # moved is only now found (this frame's pose still used it): the pose is
             # suspect, a marked gap is better (tracking goes on from it all the same).
             return replace(result, status=STATUS_TARGETS_DISAGREE, T_cam_from_vessel=None,
                            target_states=states, health_event=event)

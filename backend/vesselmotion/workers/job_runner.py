@@ -40,7 +40,7 @@ from ..errors import TrackingError, VesselMotionError
 from ..formats.camera import camera_from_dict
 from ..formats.seed import Seed, seed_from_dict
 from ..formats.vessel import vessel_from_dict
-from ..ingest.pipeline import FrameRecord, measure_frames
+from ..ingest.pipeline import FrameRecord, health_hold, mark_before_health_events, measure_frames
 from ..ingest.range_start import (RangeContext, ReferencePose, find_reference, measure_range,
                                   series_against_pose)
 from ..ingest.ranges import video_frames
@@ -325,7 +325,9 @@ def _run_range(factory: Factory, job: _Job, run: _Run) -> str:
     beat = _Heartbeat(factory, job.job_id, span.range_id, owner, job.config.lease_s)
     beat.start()
     try:
-        outcome = _write_batches(factory, job, run, _records(factory, job, run), beat)
+        # Held back a little so that target health can mark the frames before its event.
+        records = mark_before_health_events(_records(factory, job, run), health_hold(run.engine.tracker))
+        outcome = _write_batches(factory, job, run, records, beat)
         if outcome == "ended":
             with session_scope(factory) as session:
                 job_repo.release_range(session, span.range_id, owner)
