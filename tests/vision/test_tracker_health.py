@@ -1,7 +1,8 @@
 """The tracker on a rendered clip in which one cube is knocked 5 mm (along the vessel) out of place."""
 
 import numpy as np
-import pytest
+from synth_clips import SHIFTED_CLIP_FPS as FPS
+from synth_clips import SHIFTED_CLIP_SHIFT_AT_S as SHIFT_AT_S
 
 from vesselmotion.formats.camera import read_camera
 from vesselmotion.formats.motions import read_motions
@@ -11,23 +12,6 @@ from vesselmotion.ingest.pipeline import measure_source, series_from_records
 from vesselmotion.ingest.sources import open_source
 from vesselmotion.vision.target_health import HealthConfig
 from vesselmotion.vision.tracker import STATUS_TARGETS_DISAGREE, TrackerConfig
-
-SHIFT_AT_S = 4.0
-FPS = 25
-
-
-@pytest.fixture(scope="module")
-def shifted_clip(tmp_path_factory):
-    from vesselmotion.bench.accuracy import ClipFiles
-    from vesselmotion.synth.presets import default_scene
-    from vesselmotion.synth.render import RenderOptions
-    from vesselmotion.synth.scene import TargetShift
-    from vesselmotion.synth.writer import render_clip
-
-    folder = tmp_path_factory.mktemp("shifted_clip")
-    render_clip(default_scene((960, 540)), folder, duration_s=7.0, fps=FPS, options=RenderOptions(seed=3),
-                shift=TargetShift("cube_aft", SHIFT_AT_S, (0.005, 0.0, 0.0)))
-    return ClipFiles(folder)
 
 
 def _run(clip, health: HealthConfig):

@@ -17,6 +17,7 @@ and ``on_reference`` is called once with it so that it can be stored.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -27,7 +28,9 @@ from ..motion.poses import motions_from_poses
 from ..targets import Vessel
 from ..vision.camera import CameraModel
 from ..vision.detect_cuboid import DetectConfig, detect_vessel
-from ..vision.tracker import FrameMeasurement, TrackerConfig, VesselTracker
+from ..vision.tracker import STATUS_TARGETS_DISAGREE, FrameMeasurement, TrackerConfig, VesselTracker
+
+log = logging.getLogger(__name__)
 
 __all__ = ["LiveSetup", "LiveMeasurement", "LiveMeasurer", "LOST"]
 
@@ -178,6 +181,13 @@ class LiveMeasurer:
         return None
 
     def _outcome(self, result: FrameMeasurement | None) -> LiveMeasurement:
+        if result is not None and result.health_event is not None:
+            log.warning("target health: %s", result.health_event.describe())
+        if result is not None and result.status == STATUS_TARGETS_DISAGREE:
+            # Tracked, but the targets disagree: no measurement, and no reason to search
+            # the image again (a new acquisition would forget what target health learnt).
+            self._lost_run = 0
+            return LiveMeasurement(result.status, None, float(result.rms_px), 0)
         if result is None or result.status != "ok" or result.T_cam_from_vessel is None:
             self._lost_run += 1
             status = LOST if result is None else result.status
