@@ -140,7 +140,7 @@ export async function renderEvents(el, berthId, onChange) {
         h("strong", {}, `${e.dof}: `, statusBadge(e.to_state)),
         h("span", { class: "small muted" }, e.at ? new Date(e.at).toLocaleString() : "")),
       h("div", { class: "small" },
-        e.value !== null && e.value !== undefined ? `${e.statistic || "value"} ${fmt(e.value, 3)} against ${fmt(e.criterion ?? e.threshold, 3)} ${UNITS[e.dof] || e.unit || (e.dof === "ukc" ? "m" : "")}` : "no measurement",
+        e.value !== null && e.value !== undefined ? `${e.statistic || "value"} ${fmt(e.value, 3)} against ${fmt(e.criterion ?? e.threshold, 3)} ${e.unit || UNITS[e.dof] || ""}` : "no measurement",
         ` (was ${String(e.from_state || "").replace("_", " ")})`),
       acked ? h("div", { class: "small ok-text" }, `acknowledged${e.ack_by ? ` by ${e.ack_by}` : ""}${e.ack_note ? `: ${e.ack_note}` : ""}`)
         : needsAck && canAck ? ackForm(e, onChange) : needsAck ? h("div", { class: "small muted" }, "not acknowledged (sign in as an operator to acknowledge)") : null);

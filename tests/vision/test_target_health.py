@@ -70,7 +70,7 @@ def test_own_pose_steps_recover_a_moved_target():
     rng = np.random.default_rng(1)
     obs, R, t = _frame(rng, ("fwd", "aft", "mid"), "aft", np.array([0.003, 0.0, 0.0]), pose_jitter=0, noise_px=0)
     Rs, ts = _solve(obs, R, t)
-    steps = own_pose_steps(CAM, Rs, ts, [o.xyz_m for o in obs], [o.xy_px for o in obs],
+    steps, _ = own_pose_steps(CAM, Rs, ts, [o.xyz_m for o in obs], [o.xy_px for o in obs],
                            [o.sigma_px for o in obs], [o.target for o in obs])
     # The undisturbed targets' own poses agree with each other; the moved one's differs by
     # exactly the move: its centroid, put through its own pose, lands 3 mm (vessel x) away.

@@ -124,7 +124,7 @@ class HealthEvent:
 
 
 def own_pose_steps(camera: CameraModel, R, t, X_m, uv_px, sigma_px, target_of, min_points: int = 4,
-                   rest: bool | None = None):
+                   rest: bool = False) -> tuple[dict, dict]:
     """Each target's own pose as a Gauss-Newton step from the joint pose ``(R, t)``.
 
     Parameters
@@ -138,10 +138,9 @@ def own_pose_steps(camera: CameraModel, R, t, X_m, uv_px, sigma_px, target_of, m
         Step (rotation vector increment, translation increment; OpenCV's parametrisation of
         camera-from-vessel) for every target with at least ``min_points`` points.
     dict of str -> ndarray (6,)
-        Second, only when ``rest`` is given (True or False: then the pair is always
-        returned, the second empty for False): the same step on all the *other* points
-        (the pose the solve would give without the target), for every target whose rest
-        has ``min_points`` points.
+        With ``rest`` (else empty): the same step on all the *other* points (the pose the
+        solve would give without the target), for every target whose rest has
+        ``min_points`` points.
     """
     X = np.ascontiguousarray(X_m, dtype=float).reshape(-1, 3)
     uv = np.asarray(uv_px, dtype=float).reshape(-1, 2)
@@ -174,7 +173,7 @@ def own_pose_steps(camera: CameraModel, R, t, X_m, uv_px, sigma_px, target_of, m
             if np.diag(L).min() < 1e-6 * np.diag(L).max():
                 continue
             into[str(name)] = -np.linalg.solve(L.T, np.linalg.solve(L, bvec))
-    return out if rest is None else (out, out_rest)
+    return out, out_rest
 
 
 def _pose_T(rvec, tvec) -> np.ndarray:
