@@ -287,3 +287,47 @@ def test_lone_cube_seen_along_its_diagonal_is_refused_not_mislabelled(tmp_path):
         for t, pts in det.targets.items():
             for p, xy in pts.items():
                 assert np.linalg.norm(xy - truth["xy_px"][k, key[(t, p)]]) < 2.0
+
+
+def _drawn(polys_px, size=(160, 120), fg=200.0, bg=60.0, ss=8):
+    """Polygons drawn with area coverage (ss x ss sub-samples per pixel), blurred 0.7 px."""
+    w, h = size
+    big = np.zeros((h * ss, w * ss), np.float32)
+    for p in polys_px:
+        cv2.fillPoly(big, [np.round((np.asarray(p, float) + 0.5) * ss - 0.5).astype(np.int32)], 1.0)
+    cov = big.reshape(h, ss, w, ss).mean(axis=(1, 3))
+    return np.clip(cv2.GaussianBlur(bg + (fg - bg) * cov, (0, 0), 0.7), 0, 255).astype(np.uint8)
+
+
+def test_a_thin_slanted_face_is_a_face_and_an_l_shape_is_not():
+    from vesselmotion.vision.cuboid_faces import FaceConfig, _face_polygons
+
+    # A cube's top seen from low down: 34 x 12 px, sides slanted ~17 deg. Its eroded
+    # interior is a staircase the convex hull spans; it used to fail the solidity test.
+    thin = [[50, 60], [84, 50], [90, 62], [56, 72]]
+    polys, _ = _face_polygons(_drawn([thin]), FaceConfig())
+    assert len(polys) == 1
+    centre = np.mean(polys[0], axis=0)
+    assert np.linalg.norm(centre - np.mean(thin, axis=0)) < 1.5
+    # Two faces run together (an L, 40 x 40 px with a 20 px notch) are not one face.
+    ell = [[40, 30], [80, 30], [80, 50], [60, 50], [60, 70], [40, 70]]
+    assert _face_polygons(_drawn([ell]), FaceConfig())[0] == []
+    with pytest.raises(ValueError, match="jagged_px_per_px"):
+        FaceConfig(jagged_px_per_px=0.8)  # more than a staircase can lack: anything would pass
+
+
+def test_a_far_cube_with_a_thin_top_is_found_and_labelled(tmp_path):
+    # The static test's cube moved 1.5 m away from the camera (bench verification, surge
+    # -1500 mm): its top face is ~10 px tall in the image. Detection used to refuse it.
+    from vesselmotion.bench.verification import VerificationSetup, verification_scene
+
+    scene = verification_scene(VerificationSetup())
+    render_static(scene, np.array([[-1.5, 0, 0, 0, 0, 0]]), tmp_path, RenderOptions(seed=1))
+    found = Scene(tmp_path, [cv2.imread(str(tmp_path / "image_0000.png"), cv2.IMREAD_GRAYSCALE)])
+    cfg = DetectConfig(labelling=LabellingConfig(viewing_side="starboard bow", max_tilt_deg=60))
+    det = detect_vessel(found.frames[0], found.camera, found.vessel, cfg)
+    _assert_matches_truth(found, 0, det)  # every corner named right (within 2 px)
+    assert len(det.targets["cube"]) >= 6
+    m = VesselTracker(found.camera, found.vessel).initialise(found.frames[0], det.targets)
+    err_mm, err_deg = _pose_errors(m.T_cam_from_vessel, found.truth["T_cam_from_vessel"][0])
+    assert m.status == "ok" and err_mm < 5.0 and err_deg < 0.5  # a 34 px cube 4.7 m away

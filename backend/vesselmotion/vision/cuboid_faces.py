@@ -49,6 +49,10 @@ class FaceConfig:
         Largest face interior as a fraction of the region's area.
     min_solidity : float
         Smallest area / convex-hull area of a face interior.
+    jagged_px_per_px : float
+        Pixels per unit of hull perimeter that a face interior may lack before its solidity
+        is judged: along a slanted side the eroded interior is a staircase whose steps the
+        hull spans (up to ~0.5 px per unit length), a large part of a thin face's area.
     edge_offset_px : float
         How far the interior's sides are pushed out before the edges are measured.
     edge_search_px : float
@@ -66,6 +70,7 @@ class FaceConfig:
     min_face_area_px: int = 40
     max_face_fraction: float = 0.05
     min_solidity: float = 0.88
+    jagged_px_per_px: float = 0.3
     edge_offset_px: float = 2.0
     edge_search_px: float = 4.0
     merge_px: float = 3.0
@@ -76,6 +81,8 @@ class FaceConfig:
             raise ValueError("smooth_sigma_px, edge_floor and edge_search_px must be > 0")
         if not (0 < self.min_solidity <= 1 and 0 < self.max_face_fraction <= 1):
             raise ValueError("min_solidity and max_face_fraction must be in (0, 1]")
+        if not (0 <= self.jagged_px_per_px <= 0.5):
+            raise ValueError(f"jagged_px_per_px must be in [0, 0.5], got {self.jagged_px_per_px}")
 
 
 @dataclass(frozen=True)
@@ -134,8 +141,10 @@ def _face_polygons(grey: np.ndarray, config: FaceConfig) -> tuple[list[np.ndarra
         hull = cv2.convexHull(max(contours, key=len))
         perimeter = cv2.arcLength(hull, True)
         # A contour through pixel centres encloses about half a pixel per unit length less
-        # than the pixels themselves.
-        if area / (cv2.contourArea(hull) + perimeter / 2 + 1e-9) < config.min_solidity:
+        # than the pixels themselves; the staircase of slanted sides is forgiven too (a thin
+        # face: a top seen from low down, a side seen nearly edge-on).
+        lacking = config.jagged_px_per_px * perimeter
+        if (area + lacking) / (cv2.contourArea(hull) + perimeter / 2 + 1e-9) < config.min_solidity:
             continue
         poly = cv2.approxPolyDP(hull, max(1.0, 0.03 * perimeter), True).reshape(-1, 2)
         if 4 <= len(poly) <= 7:
