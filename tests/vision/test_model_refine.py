@@ -6,6 +6,7 @@ import pytest
 from vesselmotion.motion.rotations import matrix_from_rpy
 from vesselmotion.targets import CUBOID_EDGES, cuboid_corners
 from vesselmotion.vision.camera import CameraModel
+from vesselmotion.vision import model_refine
 from vesselmotion.vision.model_refine import EdgeObs, refine_pose_on_edges
 
 K = np.array([[1750.0, 0, 960], [0, 1750.0, 540], [0, 0, 1]])
@@ -80,6 +81,68 @@ def test_points_without_edges_join_the_solve():
     fit = refine_pose_on_edges(edges, CAMERA, *_perturbed(), points_m=X, points_px=uv,
                                points_sigma_px=np.full(len(X), 0.05))
     assert np.abs(fit.t - T_TRUE).max() < 1e-7
+
+
+def test_the_jacobian_is_the_residuals_derivative():
+    """The exact Jacobian against central differences of the residuals, under the same
+    left-multiplied rotation update (edges and a free point)."""
+    import cv2
+    edges = _edges(R_TRUE, T_TRUE, 0.1, np.random.default_rng(3))
+    prob = model_refine._Problem(edges, np.array([[0.1, 0.2, 0.3]]), np.array([[900.0, 500.0]]), np.array([0.3]), K)
+    R, t = _perturbed()
+    keep = np.ones(len(edges), bool)
+    keep[4] = False
+    _, J = prob.linearise(R, t, keep)
+    h = 1e-7
+    for k in range(6):
+        d = np.zeros(6)
+        d[k] = h
+        plus = prob.linearise(cv2.Rodrigues(d[:3])[0] @ R, t + d[3:], keep)[0]
+        minus = prob.linearise(cv2.Rodrigues(-d[:3])[0] @ R, t - d[3:], keep)[0]
+        np.testing.assert_allclose(J[:, k], (plus - minus) / (2 * h), rtol=1e-5, atol=1e-4 * np.abs(J).max())
+
+
+def test_two_long_lines_steady_the_pose_that_short_edges_leave_loose():
+    """Seen obliquely along the vessel (the study's set-up), the two cubes' visible edges
+    leave the rotation and the depth loose; two long straight edges along the hull (a sheer
+    line, ~600 px each) steady them: with the same noise at the ends of every image edge,
+    the errors over many draws fall (rotation by ~25 %, depth by ~10 % in this idealised
+    model of independent errors; on the compressed benchmark clips, whose errors are not
+    independent, the per-frame translation error falls by 20-30 %)."""
+    import cv2
+    from vesselmotion.synth.presets import look_at
+    from vesselmotion.targets import Target
+    from vesselmotion.vision.cuboid import target_view
+    rng = np.random.default_rng(5)
+    T_cv = look_at((2.0, -2.1, 1.35), (0.05, 0.0, 0.10))
+    R, t = T_cv[:3, :3], T_cv[:3, 3]
+    cubes = [Target(f"cube{i}", "cuboid", cuboid_corners(np.full(3, 0.08), np.array([x, 0.0, 0.1]), np.zeros(3)),
+                    size_m=np.full(3, 0.08), position_m=np.array([x, 0.0, 0.1]), rpy_deg=np.zeros(3))
+             for i, x in enumerate((0.7, -0.6))]
+    sheer = np.array([[-1.2, -0.2, 0.1], [0.43, -0.2, 0.1], [1.3, -0.04, 0.1]])
+    noise = 0.05
+
+    def edge(name, ends):
+        Pc = ends @ R.T + t
+        uv = np.column_stack([K[0, 0] * Pc[:, 0] / Pc[:, 2] + K[0, 2], K[1, 1] * Pc[:, 1] / Pc[:, 2] + K[1, 2]])
+        n, _ = _line(uv[0], uv[1])
+        # Each end of the image edge off by its own draw: the line's offset and direction err.
+        n, d = _line(uv[0] + n * rng.normal(0, noise), uv[1] + n * rng.normal(0, noise))
+        return EdgeObs(name, ends, n, d, noise / model_refine.LINE_SIGMA_SCALE, float(np.linalg.norm(uv[1] - uv[0])))
+
+    seen = [(c, target_view(c, R, t).edges) for c in cubes]
+    assert all(len(e) == 9 for _, e in seen)
+    R0, t0 = matrix_from_rpy(np.radians([0.2, -0.1, 0.3])) @ R, t + [0.002, -0.002, 0.01]
+    err = {False: [], True: []}
+    for _ in range(200):
+        edges = [edge(c.name, np.array([c.points_m[a], c.points_m[b]])) for c, es in seen for a, b in es]
+        long = [edge("sheer", sheer[[i, i + 1]]) for i in (0, 1)]
+        for with_sheer in (False, True):
+            fit = refine_pose_on_edges(edges + (long if with_sheer else []), CAMERA, R0, t0, outlier_px=10.0)
+            err[with_sheer].append(np.r_[cv2.Rodrigues(fit.R @ R.T)[0].ravel(), fit.t - t])
+    sd = {k: np.std(v, axis=0) for k, v in err.items()}
+    assert np.all(sd[True][:3] < 0.85 * sd[False][:3]), sd
+    assert sd[True][5] < 0.95 * sd[False][5], sd
 
 
 def test_too_little_to_fix_a_pose_is_refused():

@@ -19,8 +19,8 @@ the model edge's projected end points ``a``, ``b`` (ideal camera, undistorted pi
   edge's projected length ``L``.
 
 Points without edges (KLT-tracked ``points`` targets) add their reprojection residuals
-weighted by their own uncertainty, so all targets stay in one solve. Gauss-Newton on
-(rotation vector, translation), Jacobian by central differences (a few dozen residuals).
+weighted by their own uncertainty, so all targets stay in one solve. Gauss-Newton with the
+exact Jacobian, the rotation updated on the left (``R <- exp([w]x) R``).
 """
 
 from __future__ import annotations
@@ -32,13 +32,18 @@ import numpy as np
 
 from .camera import CameraModel
 
-__all__ = ["EdgeObs", "EdgePose", "refine_pose_on_edges", "MIN_LINE_SIGMA_PX"]
+__all__ = ["EdgeObs", "EdgePose", "refine_pose_on_edges", "LINE_SIGMA_SCALE", "MIN_LINE_SIGMA_PX"]
 
-#: Floor on a line's offset standard deviation. Compression makes the errors along an edge
-#: correlated, so a fit's own statistics are optimistic; on the H.264 benchmark clip the
-#: refinement is best (and flat) with floors from 0.1 px up, i.e. with edges weighted nearly
-#: alike (0.03 px: surge RMSE 0.88 mm; 0.05: 0.80; 0.1: 0.65; 0.2 and 0.5: 0.65).
-MIN_LINE_SIGMA_PX = 0.1
+#: A line fit's own offset statistics are optimistic: compression makes the errors along an
+#: edge correlated. On the H.264 benchmark clips (1080p, crf 20) each edge's real
+#: frame-to-frame offset scatter is 3-5 times its fit's standard deviation, the ratio alike
+#: for long and short, strong and weak edges. So an edge is weighted by that deviation
+#: scaled by LINE_SIGMA_SCALE, floored at MIN_LINE_SIGMA_PX: short or poorly fitted edges
+#: count less, as they should. Measured per-frame error (camera known, 3 seeds, with the
+#: hull's sheer line): surge 0.49-0.55 mm with the earlier flat weighting (floor 0.1 px),
+#: 0.42-0.44 mm with this one.
+LINE_SIGMA_SCALE = 3.0
+MIN_LINE_SIGMA_PX = 0.03
 
 
 @dataclass(frozen=True)
@@ -92,45 +97,74 @@ class _Problem:
         self.ends = np.array([e.ends_m for e in edges]).reshape(-1, 2, 3)
         self.n = np.array([e.normal for e in edges]).reshape(-1, 2)
         self.d = np.array([e.offset for e in edges])
-        self.sd = np.maximum(np.array([e.sigma_px for e in edges]), MIN_LINE_SIGMA_PX)
+        self.sd = np.maximum(LINE_SIGMA_SCALE * np.array([e.sigma_px for e in edges]), MIN_LINE_SIGMA_PX)
         self.leff = np.maximum(np.array([e.length_px for e in edges]), 1.0)
         self.X = np.asarray(pts_m, dtype=float).reshape(-1, 3)
         self.uv = np.asarray(pts_und_px, dtype=float).reshape(-1, 2)
         self.w = 1.0 / np.maximum(np.asarray(pts_sigma, dtype=float).reshape(-1), 1e-3)
 
-    def edge_terms(self, x: np.ndarray):
-        R = cv2.Rodrigues(x[:3])[0]
-        ab = _ideal(self.K, self.ends @ R.T + x[3:])
+    def edge_terms(self, R: np.ndarray, t: np.ndarray):
+        ab = _ideal(self.K, self.ends @ R.T + t)
         r = np.einsum("eij,ej->ei", ab, self.n) - self.d[:, None]
         length = np.linalg.norm(ab[:, 1] - ab[:, 0], axis=1)
-        return r, length, R
+        return r, length
 
-    def residuals(self, x: np.ndarray, keep: np.ndarray) -> np.ndarray:
-        r, length, R = self.edge_terms(x)
-        mid = (r[:, 0] + r[:, 1]) / 2 / self.sd
-        slope = (r[:, 1] - r[:, 0]) / (self.sd * np.sqrt(12.0) * length / self.leff)
-        out = [mid[keep], slope[keep]]
+    def _project(self, P: np.ndarray, R: np.ndarray, t: np.ndarray):
+        """Ideal pixels of vessel-axis points P (..., 3) and their Jacobian (..., 2, 6) with
+        respect to (w, dt) of the update R <- exp([w]x) R, t <- t + dt."""
+        RP = P @ R.T
+        Pc = RP + t
+        fx, fy = self.K[0, 0], self.K[1, 1]
+        z = Pc[..., 2]
+        uv = np.stack([fx * Pc[..., 0] / z + self.K[0, 2], fy * Pc[..., 1] / z + self.K[1, 2]], axis=-1)
+        dpc = np.zeros(P.shape[:-1] + (2, 3))
+        dpc[..., 0, 0] = fx / z
+        dpc[..., 0, 2] = -fx * Pc[..., 0] / z**2
+        dpc[..., 1, 1] = fy / z
+        dpc[..., 1, 2] = -fy * Pc[..., 1] / z**2
+        # d(Pc)/dw = -[RP]x: the columns are e_k x RP.
+        skew = np.zeros(P.shape[:-1] + (3, 3))
+        skew[..., 0, 1], skew[..., 0, 2] = RP[..., 2], -RP[..., 1]
+        skew[..., 1, 0], skew[..., 1, 2] = -RP[..., 2], RP[..., 0]
+        skew[..., 2, 0], skew[..., 2, 1] = RP[..., 1], -RP[..., 0]
+        J = np.concatenate([dpc @ skew, dpc], axis=-1)
+        return uv, J
+
+    def linearise(self, R: np.ndarray, t: np.ndarray, keep: np.ndarray):
+        """Weighted residuals and their exact Jacobian (rows: kept edges' offset and direction
+        terms, then the points' x and y)."""
+        ends = self.ends[keep]
+        ab, J = self._project(ends, R, t)                       # (E, 2, 2), (E, 2, 2, 6)
+        n, d, sd, leff = self.n[keep], self.d[keep], self.sd[keep], self.leff[keep]
+        r = np.einsum("eij,ej->ei", ab, n) - d[:, None]          # (E, 2)
+        dr = np.einsum("eijk,ej->eik", J, n)                     # (E, 2, 6)
+        diff = ab[:, 1] - ab[:, 0]
+        length = np.maximum(np.linalg.norm(diff, axis=1), 1e-9)
+        dlen = np.einsum("ei,eik->ek", diff, J[:, 1] - J[:, 0]) / length[:, None]
+        mid = (r[:, 0] + r[:, 1]) / 2 / sd
+        dmid = (dr[:, 0] + dr[:, 1]) / 2 / sd[:, None]
+        c = sd * np.sqrt(12.0) / leff
+        rise = r[:, 1] - r[:, 0]
+        slope = rise / (c * length)
+        dslope = ((dr[:, 1] - dr[:, 0]) * length[:, None] - rise[:, None] * dlen) / (c * length**2)[:, None]
+        res, jac = [mid, slope], [dmid, dslope]
         if self.X.shape[0]:
-            uv = _ideal(self.K, self.X @ R.T + x[3:])
-            out.append(((uv - self.uv) * self.w[:, None]).reshape(-1))
-        return np.concatenate(out)
+            uv, Jp = self._project(self.X, R, t)
+            res.append(((uv - self.uv) * self.w[:, None]).reshape(-1))
+            jac.append((Jp * self.w[:, None, None]).reshape(-1, 6))
+        return np.concatenate(res), np.concatenate(jac)
 
 
-def _gauss_newton(prob: _Problem, x: np.ndarray, keep: np.ndarray, max_iterations: int):
+def _gauss_newton(prob: _Problem, R: np.ndarray, t: np.ndarray, keep: np.ndarray, max_iterations: int):
     it = 0
-    h = np.array([1e-7] * 3 + [1e-7] * 3)
     for it in range(1, max_iterations + 1):
-        r0 = prob.residuals(x, keep)
-        J = np.empty((r0.size, 6))
-        for k in range(6):
-            dx = np.zeros(6)
-            dx[k] = h[k]
-            J[:, k] = (prob.residuals(x + dx, keep) - prob.residuals(x - dx, keep)) / (2 * h[k])
+        r0, J = prob.linearise(R, t, keep)
         step, *_ = np.linalg.lstsq(J, -r0, rcond=None)
-        x = x + step
-        if np.abs(step).max() < 1e-11:
+        R = cv2.Rodrigues(step[:3])[0] @ R
+        t = t + step[3:]
+        if np.abs(step).max() < 1e-9:  # rad and m: far below the noise (1e-6)
             break
-    return x, it
+    return R, t, it
 
 
 def refine_pose_on_edges(edges: list[EdgeObs], camera: CameraModel, R0, t0, points_m=None,
@@ -157,22 +191,22 @@ def refine_pose_on_edges(edges: list[EdgeObs], camera: CameraModel, R0, t0, poin
     prob = _Problem(edges, P, und, sig, K)
     if 2 * len(edges) + 2 * len(P) < 6:
         raise ValueError(f"{len(edges)} edges and {len(P)} points cannot fix a pose (need >= 6 residuals)")
-    x = np.concatenate([cv2.Rodrigues(np.asarray(R0, dtype=float))[0].reshape(3), np.asarray(t0, float).reshape(3)])
+    R = np.asarray(R0, dtype=float).reshape(3, 3)
+    t = np.asarray(t0, dtype=float).reshape(3)
     keep = np.ones(len(edges), bool)
-    x, it = _gauss_newton(prob, x, keep, max_iterations)
+    R, t, it = _gauss_newton(prob, R, t, keep, max_iterations)
     # Outliers, worst first (an edge far off its line: a wrong edge caught by the search, an
     # occluding object): one bad edge spreads its pull over its neighbours, so only the
     # worst is dropped before solving again.
     for _ in range(max_outliers):
-        r, _, _ = prob.edge_terms(x)
+        r, _ = prob.edge_terms(R, t)
         mid = np.where(keep, np.abs(r.mean(axis=1)), 0.0)
         limit = max(outlier_px, 4 * float(np.median(mid[keep])))
         worst = int(np.argmax(mid))
         if mid[worst] <= limit or keep.sum() <= 3:
             break
         keep[worst] = False
-        x, more = _gauss_newton(prob, x, keep, max_iterations)
+        R, t, more = _gauss_newton(prob, R, t, keep, max_iterations)
         it += more
-    r, _, _ = prob.edge_terms(x)
-    R = cv2.Rodrigues(x[:3])[0]
-    return EdgePose(R, x[3:].copy(), r.mean(axis=1), keep, it)
+    r, _ = prob.edge_terms(R, t)
+    return EdgePose(R, t.copy(), r.mean(axis=1), keep, it)
