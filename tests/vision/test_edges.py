@@ -132,3 +132,27 @@ def test_vectorised_intersection_matches_scalar():
         assert ok[c] == (ref is not None)
         if ref is not None:
             assert np.allclose(xy[c], ref[0]) and sig[c] == pytest.approx(ref[1])
+
+
+def test_a_long_edge_is_sampled_sparsely_and_its_span_is_its_length():
+    """At most ``max_samples`` samples along an edge, spread over all of it; the line's
+    ``span_px`` is the length its points cover whatever their spacing."""
+    cam = _camera([0, 0, 0, 0, 0])
+    K = cam.camera_matrix
+    # A long quadrilateral (top edge ~120 px) and a sampling cap below its length.
+    poly = np.array([[-0.17, -0.05], [-0.17, 0.05], [0.15, 0.06], [0.15, -0.06]])
+    img = cv2.GaussianBlur(_render_polygon(cam, poly).astype(np.float32), (0, 0), 0.7)
+    ends = np.array([_segment_cam(poly[i], poly[(i + 1) % 4]) for i in range(4)])
+    dense = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0, max_samples=10_000), None)
+    sparse = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0, max_samples=30), None)
+    for i, (d, s) in enumerate(zip(dense, sparse)):
+        a, b = (p * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]] for p in (poly[i], poly[(i + 1) % 4]))
+        length = float(np.linalg.norm(b - a))
+        assert s.n_points <= 30
+        if length > 40:
+            assert d.n_points > 30
+        # Both cover the edge less its trimmed ends (2.5 px each side).
+        for ln in (d, s):
+            assert abs(ln.span_px - (length - 5.0)) < max(3.0, (length - 5.0) / max(ln.n_points - 1, 1) + 1.0)
+            for p in (a, b):
+                assert abs(p @ ln.normal - ln.offset) < 0.03

@@ -49,12 +49,17 @@ class EdgeSearch:
         profile mixes the two edges that meet there.
     min_points : int
         Fewest accepted edge points for a line to be reported.
+    max_samples : int
+        Most samples along one edge: a longer edge is sampled more sparsely. Its errors are
+        correlated over many pixels (compression blocks), so denser samples would add time,
+        not information (a hull's sheer line spans 600 px and more).
     """
 
     radius_px: float = 4.0
     spacing_px: float = 1.0
     trim_px: float = 2.5
     min_points: int = 6
+    max_samples: int = 120
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,8 @@ class EdgeLine:
         +1 or -1: sign of the intensity gradient along the search direction.
     strength : float
         Median gradient magnitude at the accepted edge points (grey levels per pixel).
+    span_px : float
+        Length of edge the accepted points cover (n points at a spacing s cover n x s).
     """
 
     normal: np.ndarray
@@ -83,10 +90,13 @@ class EdgeLine:
     n_points: int
     polarity: float
     strength: float
+    span_px: float = 0.0
 
 
-def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: float, trim_px: float):
-    """Sample points along 3-D segments, projected with distortion.
+def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: float, trim_px: float,
+                    max_samples: int | None = None):
+    """Sample points along 3-D segments, projected with distortion (at most ``max_samples``
+    per segment: a longer one is sampled more sparsely).
 
     Parameters
     ----------
@@ -113,8 +123,9 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
         usable = L - 2 * trim_px
         if usable <= spacing_px:
             continue
-        n = int(usable // spacing_px) + 1
-        along_px = trim_px + 0.5 * (usable - (n - 1) * spacing_px) + np.arange(n) * spacing_px
+        step = spacing_px if max_samples is None else max(spacing_px, usable / max(max_samples - 1, 1))
+        n = int(usable // step) + 1
+        along_px = trim_px + 0.5 * (usable - (n - 1) * step) + np.arange(n) * step
         fracs.append(along_px / L)
         segs.append(np.full(n, i))
     if not fracs:
@@ -282,7 +293,7 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
     pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
-    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px)
+    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples)
     out: list[EdgeLine | None] = [None] * E
     if seg.size == 0:
         return out
@@ -309,13 +320,21 @@ def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: 
     sigma = np.sqrt(var * counts / np.maximum(counts - 2, 1) / np.maximum(counts, 1))
     pol = np.sign(np.bincount(sk, sign[keep], n_seg))
     med_strength = np.bincount(sk, wk, n_seg) / np.maximum(counts, 1)
+    # Extent along each line: the coordinate along the direction (-n_y, n_x).
+    along = -pts[keep, 0] * normal[sk, 1] + pts[keep, 1] * normal[sk, 0]
+    lo = np.full(n_seg, np.inf)
+    hi = np.full(n_seg, -np.inf)
+    np.minimum.at(lo, sk, along)
+    np.maximum.at(hi, sk, along)
+    extent = np.where(counts > 1, hi - lo, 0.0)
+    span = extent * counts / np.maximum(counts - 1, 1)
     out: list[EdgeLine | None] = []
     for e in range(n_seg):
         if counts[e] < min_points:
             out.append(None)
         else:
             out.append(EdgeLine(normal[e], float(off[e]), float(sigma[e]), int(counts[e]),
-                                float(pol[e]) or 1.0, float(med_strength[e])))
+                                float(pol[e]) or 1.0, float(med_strength[e]), float(span[e])))
     return out
 
 
