@@ -128,6 +128,14 @@ class Target:
         Faces of a ``points`` target's surface as cycles of its point names (from its mesh,
         when the mesh could be read): with them its edges can be measured to sub-pixel like a
         cuboid's. None: no topology known (the points are followed by KLT).
+    line_edges : tuple of (str, str), or None
+        A ``points`` target's declared straight edges (vessel.json ``edges``): only these are
+        measured, e.g. a hull's sheer line, the long deck edge on the camera's side. Without
+        ``faces`` they are taken as seen whenever they are in front of the camera (declare
+        only the edges the camera sees); with ``faces`` they are those of the visible faces'
+        edges that are measured. An edge contributes its line to the model-based refinement
+        (:mod:`~vesselmotion.vision.model_refine`); where two declared edges meet at a
+        clear angle their corner is measured too.
     dictionary : str or None, marker_id : int or None
         ArUco dictionary name (e.g. "DICT_6X6_250") and marker id.
     """
@@ -142,6 +150,7 @@ class Target:
     dictionary: str | None = None
     marker_id: int | None = None
     faces: tuple[tuple[str, ...], ...] | None = None
+    line_edges: tuple[tuple[str, str], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in TARGET_KINDS:
@@ -163,6 +172,20 @@ class Target:
                     raise ValueError(f"target {self.name!r}: face {f} must name >= 3 of its points"
                                      + (f"; unknown {unknown}" if unknown else ""))
             object.__setattr__(self, "faces", faces)
+        if self.line_edges is not None:
+            if self.kind != "points":
+                raise ValueError(f"target {self.name!r}: only a points target declares edges, this is a {self.kind}")
+            edges = tuple((str(a), str(b)) for a, b in self.line_edges)
+            seen: set[frozenset] = set()
+            for a, b in edges:
+                unknown = [n for n in (a, b) if n not in pts]
+                if unknown or a == b or frozenset((a, b)) in seen:
+                    raise ValueError(f"target {self.name!r}: edge ({a!r}, {b!r}) must join two different of its "
+                                     f"points, once" + (f"; unknown {unknown}" if unknown else ""))
+                seen.add(frozenset((a, b)))
+            if not edges:
+                raise ValueError(f"target {self.name!r}: declared edges must not be empty")
+            object.__setattr__(self, "line_edges", edges)
 
     @property
     def point_names(self) -> tuple[str, ...]:
@@ -175,7 +198,10 @@ class Target:
 
     @property
     def edges(self) -> tuple[tuple[str, str], ...]:
-        """Model edges as pairs of point names (cuboids: 12; aruco: 4; points: from faces)."""
+        """Model edges as pairs of point names (cuboids: 12; aruco: 4; points: the declared
+        ones, else from faces)."""
+        if self.line_edges:
+            return self.line_edges
         if self.kind == "cuboid":
             return CUBOID_EDGES
         if self.kind == "aruco":

@@ -63,6 +63,24 @@ def test_a_vessel_uploaded_with_its_mesh_keeps_the_faces_for_the_service(resourc
     assert mesh.status_code == 200 and mesh.content == OBJ.encode()
 
 
+def test_declared_edges_are_measured_by_edges_and_reach_the_engine(resource_api) -> None:  # noqa: ANN001, F811
+    api = resource_api
+    vessel = copy.deepcopy(VESSEL)
+    vessel["targets"][1].pop("mesh")
+    vessel["targets"][1]["edges"] = [["c0", "c4"], ["c4", "c6"]]
+    made = _post(api, vessel)
+    assert made.status_code == 201, made.text
+    assert _bridge(made.json())["measured_by"] == "edges"
+    with api.session() as session:
+        stored = vessel_repo.get_vessel(session, made.json()["id"]).vessel_json
+    engine = JobConfig(video_path="x.mp4", fps=25.0, camera=CAMERA, vessel=stored).engine()
+    assert engine.vessel.target("bridge").line_edges == (("c0", "c4"), ("c4", "c6"))
+    # A malformed edge is refused with the field named.
+    vessel["targets"][1]["edges"] = [["c0", "nowhere"]]
+    bad = _post(api, vessel)
+    assert bad.status_code == 422 and "targets[1].edges[0]" in bad.text, bad.text
+
+
 def test_a_mesh_sent_later_turns_klt_into_edges(resource_api) -> None:  # noqa: ANN001, F811
     api = resource_api
     made = _post(api, VESSEL)

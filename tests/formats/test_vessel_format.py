@@ -120,6 +120,11 @@ def _with(target_index, **change):
     (_with(1, points={**BRIDGE, "e": [0, 0]}), "targets[1].points.e", "3 numbers, got 2"),
     (_with(1, points=None), "targets[1].points", "required"),
     (_with(1, mesh=3), "targets[1].mesh", "string"),
+    (_with(1, edges=[]), "targets[1].edges", "non-empty list"),
+    (_with(1, edges=[["a", "z"]]), "targets[1].edges[0]", "2 different names"),
+    (_with(1, edges=[["a", "a"]]), "targets[1].edges[0]", "2 different names"),
+    (_with(1, edges=[["a", "b", "c"]]), "targets[1].edges[0]", "2 different names"),
+    (_with(1, edges=[["a", "b"], ["b", "a"]]), "targets[1].edges[1]", "each edge once"),
     (_with(1, name="cube_fwd"), "targets[1].name", "unique"),
     (_with(2, dictionary="DICT_9X9_1"), "targets[2].dictionary", "DICT_6X6_250"),
     (_with(2, id=250), "targets[2].id", "below 250"),
@@ -142,3 +147,18 @@ def test_missing_file_and_empty_object(tmp_path):
     with pytest.raises(FormatError, match="file not found"):
         read_vessel(tmp_path / "absent.json")
     assert _err(tmp_path, {}).field == "name"
+
+
+def test_declared_edges_are_read_and_written_back(tmp_path):
+    d = _with(1, edges=[["a", "b"], ["c", "d"]])
+    v = read_vessel(_write(tmp_path, d))
+    bridge = v.target("bridge")
+    assert bridge.line_edges == (("a", "b"), ("c", "d"))
+    # The declared edges are the ones measured (not those of the faces).
+    assert bridge.edges == (("a", "b"), ("c", "d"))
+    out = tmp_path / "out.json"
+    write_vessel_json(out, v)
+    assert json.loads(out.read_text())["targets"][1]["edges"] == [["a", "b"], ["c", "d"]]
+    assert read_vessel(out).target("bridge").line_edges == bridge.line_edges
+    # Without them nothing is written.
+    assert "edges" not in vessel_to_dict(read_vessel(_write(tmp_path, DOC)))["targets"][1]

@@ -8,7 +8,9 @@ metres, about the centre of gravity (../shared/formats.md). Kinds:
   use the corner names (``"+x-y+z"``...), otherwise the 8 corners are generated.
 - ``points``: at least 4 named points; optional ``mesh`` (path or URL); optional ``faces``
   (cycles of >= 3 point names: the mesh's topology, as the API stores it, so that a
-  vessel kept in the database is measured by its edges without the mesh file).
+  vessel kept in the database is measured by its edges without the mesh file); optional
+  ``edges`` (pairs of point names: the straight edges to measure, e.g. a hull's sheer line
+  on the camera's side; see :attr:`~vesselmotion.targets.Target.line_edges`).
 - ``aruco``: ``dictionary`` (an OpenCV ``DICT_*`` name), ``id``, ``size`` (edge, metres),
   ``position``, ``rpy_deg``; corners ``"0".."3"`` are generated unless ``points`` is given.
 
@@ -156,7 +158,23 @@ def _cuboid(t, name: str, mesh, source: str, field: str) -> Target:
 def _points_target(t, name: str, mesh, source: str, field: str) -> Target:
     points = _named_points(require(t, "points", source, field), source, join(field, "points"), None)
     faces = None if t.get("faces") is None else _faces(t["faces"], points, source, join(field, "faces"))
-    return Target(name=name, kind="points", points_m=points, mesh=mesh, faces=faces)
+    edges = None if t.get("edges") is None else _edges(t["edges"], points, source, join(field, "edges"))
+    return Target(name=name, kind="points", points_m=points, mesh=mesh, faces=faces, line_edges=edges)
+
+
+def _edges(value, points: dict, source: str, field: str) -> tuple[tuple[str, str], ...]:
+    """``edges``: pairs of two different point names of the target, each edge once."""
+    if not isinstance(value, list) or not value:
+        raise FormatError(source, field, f"a non-empty list of edges (pairs of point names), got {describe(value)}")
+    seen: set[frozenset] = set()
+    for k, edge in enumerate(value):
+        if (not isinstance(edge, list) or len(edge) != 2 or not all(isinstance(n, str) and n in points for n in edge)
+                or edge[0] == edge[1]):
+            raise FormatError(source, f"{field}[{k}]", f"2 different names of the target's points, got {describe(edge)}")
+        if frozenset(edge) in seen:
+            raise FormatError(source, f"{field}[{k}]", f"each edge once, got {edge} a second time")
+        seen.add(frozenset(edge))
+    return tuple((a, b) for a, b in value)
 
 
 def _faces(value, points: dict, source: str, field: str) -> tuple[tuple[str, ...], ...]:
@@ -222,6 +240,8 @@ def _target_to_dict(t: Target) -> dict:
         d["mesh"] = t.mesh
     if t.kind == "points" and t.faces:
         d["faces"] = [list(f) for f in t.faces]
+    if t.kind == "points" and t.line_edges:
+        d["edges"] = [list(e) for e in t.line_edges]
     return d
 
 

@@ -87,6 +87,10 @@ def target_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: f
     t = np.asarray(t_cam_from_vessel, dtype=float)
     faces = surface_faces(target) if faces is None else faces
     P = target.points_m
+    if target.line_edges and not faces:
+        # Declared edges without a surface: seen whenever both ends are in front of the camera.
+        front = [(a, b) for a, b in target.line_edges if (R @ P[a] + t)[2] > 0 and (R @ P[b] + t)[2] > 0]
+        return _view((), front)
     visible = []
     for i, f in enumerate(faces):
         Q = np.array([P[c] for c in f]) @ R.T + t
@@ -105,10 +109,17 @@ def target_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: f
             if key not in seen:
                 seen.add(key)
                 edge_set.append((a, b) if a < b else (b, a))
+    if target.line_edges:
+        declared = {frozenset(e) for e in target.line_edges}
+        edge_set = [e for e in edge_set if frozenset(e) in declared]
+    names = _CUBOID_FACE_NAMES if target.kind == "cuboid" else tuple(f"face{i}" for i in range(len(faces)))
+    return _view(tuple(names[i] for i in visible), edge_set)
+
+
+def _view(face_names: tuple[str, ...], edge_set) -> CuboidView:
     corners = sorted({c for e in edge_set for c in e})
     corner_edges = {c: tuple(i for i, e in enumerate(edge_set) if c in e) for c in corners}
-    names = _CUBOID_FACE_NAMES if target.kind == "cuboid" else tuple(f"face{i}" for i in range(len(faces)))
-    return CuboidView(tuple(names[i] for i in visible), tuple(edge_set), tuple(corners), corner_edges)
+    return CuboidView(face_names, tuple(edge_set), tuple(corners), corner_edges)
 
 
 _CUBOID_FACE_NAMES = tuple(name for name in CUBOID_FACES if name != "-z")

@@ -63,7 +63,8 @@ class TrackerConfig:
     model_refine : bool
         After the corner solve, refine the pose on the measured edge lines themselves
         (:mod:`~vesselmotion.vision.model_refine`: every visible model edge laid onto its
-        image line, KLT points alongside). Needs ``weighted``.
+        image line, KLT points alongside). Needs ``weighted``. Always on for a vessel with
+        a target that declares edges (``Target.line_edges``): their lines count only there.
     health : HealthConfig
         Target health: the targets compared with each other pair by pair, a target that
         moved on deck flagged and (by default) left out of the solve from then on
@@ -140,7 +141,8 @@ class VesselTracker:
         self.config = config or TrackerConfig()
         # Targets with known faces (cuboids, meshed superstructures, ArUco markers' black
         # squares) are measured by their edges; points without a mesh are followed by KLT.
-        edged = [t for t in vessel.targets if t.kind in ("cuboid", "aruco") or (t.kind == "points" and t.faces)]
+        edged = [t for t in vessel.targets
+                 if t.kind in ("cuboid", "aruco") or (t.kind == "points" and (t.faces or t.line_edges))]
         self._cuboids = [CuboidMeasurer(t, camera) for t in edged]
         self._klt = [KltMeasurer(t, camera) for t in vessel.targets if t not in edged]
         # Tracking always runs on a least-squares pose (a prediction from an unrefined
@@ -148,6 +150,9 @@ class VesselTracker:
         # reported pose (see _report).
         solver = self.config.solver
         self._tracking_solver = solver if solver.refine else SolverConfig(method="sqpnp", refine=True)
+        # Declared edges (a hull's sheer line) count through their lines: the model-based
+        # refinement runs whenever a target declares them.
+        self._refine = self.config.model_refine or any(t.line_edges for t in vessel.targets)
         self._last: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._lost_run = 0
@@ -252,7 +257,7 @@ class VesselTracker:
     def _measure(self, image, T, radius) -> tuple[list[PointObs], list[EdgeObs]]:
         out = self.health.excluded
         cuboids = [m for m in self._cuboids if m.target.name not in out]
-        obs, edges = measure_cuboid_edges(image, cuboids, T, radius, with_edges=self.config.model_refine)
+        obs, edges = measure_cuboid_edges(image, cuboids, T, radius, with_edges=self._refine)
         for k in self._klt:
             if k.target.name not in out:
                 obs.extend(k.measure(image, T))
@@ -272,7 +277,7 @@ class VesselTracker:
             if keep.all() or keep.sum() < self.config.min_points:
                 break
             obs = [o for o, k in zip(obs, keep) if k]
-        if self.config.model_refine and self.config.weighted and len(edges) >= 3:
+        if self._refine and self.config.weighted and len(edges) >= 3:
             R, t, res = self._on_edges(edges, obs, R, t)
         T = _T(R, t)
         return FrameMeasurement("ok", T, float(np.sqrt(np.mean(res**2))), tuple(obs), _per_target_rms(obs, res))

@@ -74,8 +74,9 @@ def target_out(target: Target, doc: dict[str, Any], mesh_stored: bool) -> Target
     """The body of a target row (``doc``: its vessel's document)."""
     entry = _doc_target(doc, target.name)
     faces = entry.get("faces") or []
-    # As the tracker decides: cuboids, ArUco squares and meshed points by their edges.
-    edges = target.kind in ("cuboid", "aruco") or (target.kind == "points" and bool(faces))
+    # As the tracker decides: cuboids, ArUco squares, meshed points and points with declared
+    # edges by their edges.
+    edges = target.kind in ("cuboid", "aruco") or (target.kind == "points" and bool(faces or entry.get("edges")))
     return TargetOut(id=target.id, name=target.name, kind=target.kind,
                      n_points=len(target.points), points=target.points,
                      mesh=entry.get("mesh"), mesh_stored=mesh_stored, n_faces=len(faces),
