@@ -8,10 +8,12 @@ from click.testing import CliRunner
 from vesselmotion.cli import main
 
 ROWS = ("sqpnp+lm+weighted, all targets", "posit (the study's), all", "default, unseeded (detector)",
-        "default, the two cubes only", "default, superstructure only", "default + model-based edge refinement",
+        "default, the two cubes only", "default, superstructure only", "default, on-deck targets only (no hull)",
+        "on-deck targets + model-based edge refinement",
         "default + RTS smoother (6.5 Hz)",
         "low-contrast clip (contrast 0.5)", "640x360 clip", "markers clip: 3 ArUco, unaided",
-        "markers clip: 3 ArUco, seeded", "lab recording crf 16 (", "lab recording crf 16, unseeded",
+        "markers clip: 3 ArUco, seeded", "lab recording crf 16 (", "lab recording crf 16, on-deck targets only",
+        "lab recording crf 16, unseeded",
         "cube_aft moved 2/0/0 mm at 0.2 s, target health", "cube_aft moved 2/0/0 mm at 0.2 s, no health",
         "cube_fwd moved 0/0/5 mm at 0.2 s, target health", "cube_fwd moved 0/0/5 mm at 0.2 s, no health")
 

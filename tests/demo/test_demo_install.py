@@ -70,7 +70,7 @@ def test_install_twice_adds_everything_once(demo_env) -> None:  # noqa: ANN001
     assert rows["cameras"] == [url]
     assert rows["recordings"] == [("Demo recording", ["queued"])]
     assert rows["streams"] == [(url, "live", 25.0)]
-    assert {t.name for t in rows["vessel"].targets} == {"cube_fwd", "cube_aft", "bridge"}
+    assert {t.name for t in rows["vessel"].targets} == {"cube_fwd", "cube_aft", "bridge", "hull"}
     # The job waits in the embedded broker's queue folder for the worker of `make run`.
     assert len(list((settings.celery_dir / "queue").glob("*"))) == 1
 

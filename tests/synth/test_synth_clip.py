@@ -55,7 +55,8 @@ def test_truth_csv_starts_at_zero_and_counts_visible_points(clip):
     np.testing.assert_array_equal(series.n_points, npz["visible"].sum(axis=1))
     motion = random_motion(3)
     np.testing.assert_allclose(series.motions, motion.at(np.arange(10) / 25.0), atol=1e-6)
-    assert npz["xy_px"].shape == (10, 26, 2) and npz["T_cam_from_vessel"].shape == (10, 4, 4)
+    # 8 + 8 cube corners, 10 bridge corners, 6 ends of the hull's declared edges.
+    assert npz["xy_px"].shape == (10, 32, 2) and npz["T_cam_from_vessel"].shape == (10, 4, 4)
 
 
 def test_camera_vessel_and_seed_files_hold_the_truth(clip):

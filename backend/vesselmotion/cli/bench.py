@@ -3,6 +3,7 @@ here, not in timed tests)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -23,13 +24,18 @@ def bench() -> None:
 
 def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], seed: int, crf: int,
                  quiet: bool, scene: str = "vessel", contrast: float = 1.0, shift=None) -> ClipFiles:
+    from ..formats.vessel import vessel_to_dict
     from ..synth.presets import default_scene, marker_scene
     from ..synth.render import RenderOptions
     from ..synth.writer import render_clip
 
     clip = ClipFiles(folder)
     stamp = folder / "bench-params.json"
-    params = {"duration_s": duration_s, "resolution": list(resolution), "seed": seed, "crf": crf}
+    the_scene = (marker_scene if scene == "markers" else default_scene)(resolution)
+    # The vessel is part of the key: a clip rendered before its targets changed is redone.
+    vessel_doc = json.dumps(vessel_to_dict(the_scene.vessel), sort_keys=True).encode()
+    params = {"duration_s": duration_s, "resolution": list(resolution), "seed": seed, "crf": crf,
+              "vessel_sha1": hashlib.sha1(vessel_doc).hexdigest()[:12]}
     if scene != "vessel":
         params["scene"] = scene
     if contrast != 1.0:
@@ -43,8 +49,7 @@ def _render_clip(folder: Path, duration_s: float, resolution: tuple[int, int], s
         if not quiet and sys.stderr.isatty():
             sys.stderr.write(f"\rrendering {done}/{total}   ")
 
-    make_scene = marker_scene if scene == "markers" else default_scene
-    render_clip(make_scene(resolution), folder, duration_s=duration_s, fps=25.0,
+    render_clip(the_scene, folder, duration_s=duration_s, fps=25.0,
                 options=RenderOptions(seed=seed, crf=crf, contrast=contrast), progress=progress, shift=shift)
     if not quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
@@ -85,12 +90,16 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
         cfg = SolverConfig(method=name, refine=name != "posit")
         label = name + ("+lm+weighted, all targets" if name != "posit" else " (the study's), all")
         runs.append(run_solver(clip, label, cfg))
+    # The targets on deck alone, without the hull's declared edges (as before they existed).
+    on_deck = ("cube_fwd", "cube_aft", "bridge")
+    runs.append(run_solver(clip, "default, on-deck targets only (no hull)", SolverConfig(), targets=on_deck))
     if not quick:
         default = SolverConfig()
         runs.append(run_solver(clip, "default, unseeded (detector)", default, viewing_side="starboard"))
         runs.append(run_solver(clip, "default, the two cubes only", default, targets=("cube_fwd", "cube_aft")))
         runs.append(run_solver(clip, "default, superstructure only", default, targets=("bridge",)))
-        runs.append(run_solver(clip, "default + model-based edge refinement", default, model_refine=True))
+        runs.append(run_solver(clip, "on-deck targets + model-based edge refinement", default, targets=on_deck,
+                               model_refine=True))
         runs.append(run_solver(clip, "default + RTS smoother (6.5 Hz)", default, smoother=SmootherConfig()))
         hazy = _render_clip(Path(workdir) / f"hazy-{clip_name}", duration_s, wh, seed, crf, quiet, contrast=0.5)
         runs.append(run_solver(hazy, "low-contrast clip (contrast 0.5)", default))
@@ -108,6 +117,7 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
                            duration_s, wh, seed, lab_crf, quiet)
         lab_mbit = lab.video.stat().st_size * 8 / duration_s / 1e6
         runs.append(run_solver(lab, f"lab recording crf {lab_crf} ({lab_mbit:.0f} Mbit/s)", default))
+        runs.append(run_solver(lab, f"lab recording crf {lab_crf}, on-deck targets only", default, targets=on_deck))
         runs.append(run_solver(lab, f"lab recording crf {lab_crf}, unseeded", default, viewing_side="starboard"))
         # A target knocked out of place half-way (vessel.json still declares it where it was):
         # with target health the motions survive it; without, the joint solve absorbs it.
@@ -119,7 +129,7 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
             runs.append(run_solver(bumped, f"{what}, target health", default))
             runs.append(run_solver(bumped, f"{what}, no health", default, health=False))
     title = (f"bench accuracy: {wh[0]}x{wh[1]} H.264 crf {crf} ({mbit:.1f} Mbit/s), {duration_s:g} s at 25 fps, "
-             f"seed {seed}; two 80 mm cubes + meshed bridge, seeded; RMSE vs truth at model scale")
+             f"seed {seed}; two 80 mm cubes + meshed bridge + the hull's edges, seeded; RMSE vs truth at model scale")
     click.echo(format_table(runs, decode_rate(clip.video), title))
 
 

@@ -10,7 +10,7 @@ from ..vision.camera import CameraModel
 from .markers import marker_bodies, marker_target
 from .scene import Body, Lighting, Scene, Surface, cuboid_body, prism_body
 
-__all__ = ["study_camera", "look_at", "default_scene", "single_cube_scene", "marker_scene"]
+__all__ = ["study_camera", "look_at", "default_scene", "single_cube_scene", "marker_scene", "hull_edges_target"]
 
 #: The camera of the default scenes at 1920x1080; other resolutions scale it.
 REFERENCE_WH = (1920, 1080)
@@ -57,14 +57,41 @@ def look_at(eye_m, target_m) -> np.ndarray:
     return transform_from(R, -R @ eye)
 
 
-def _hull(length_m: float, beam_m: float, deck_z_m: float, keel_z_m: float) -> Body:
-    """A box-ish hull: parallel middle body, a bow tapering to a narrow stem, a squared stern."""
+def _hull_profile(length_m: float, beam_m: float) -> list[tuple[float, float]]:
+    """The hull's waterplane (= deck outline), (x, y) counter-clockwise from the stern's
+    starboard corner: transom corner, quarter, shoulder, stem, then the port side."""
     half_l, half_b = length_m / 2, beam_m / 2
-    profile = [
+    return [
         (-half_l, -0.80 * half_b), (-half_l + 0.10, -half_b), (0.33 * half_l, -half_b),
         (half_l, -0.20 * half_b), (half_l, 0.20 * half_b), (0.33 * half_l, half_b),
         (-half_l + 0.10, half_b), (-half_l, 0.80 * half_b),
     ]
+
+
+def hull_edges_target(length_m: float = 2.6, beam_m: float = 0.40, deck_z_m: float = 0.10,
+                      stem_low_z_m: float = 0.04) -> Target:
+    """The hull's straight edges that the default camera (on the starboard bow) sees, as a
+    ``points`` target with declared edges (``Target.line_edges``): the starboard sheer line
+    (deck edge) along the parallel middle body and along the bow, ~600 px each at 1080p,
+    and the stem's two vertical edges from the deck down to ``stem_low_z_m`` (4 cm above
+    the still water: the water may cover them lower down), the starboard one against the
+    bow's side, the port one the stem's outline against the water. The stem is the part of
+    the model nearest the camera and the sheer line runs the model's length, so these edges
+    fix the depth along the camera's line of sight, which the targets on deck leave
+    loosest. Left out: the port deck edge (behind the bridge and the cubes, faint against
+    the water), the short transom corner and the stem's short top edge."""
+    _, (qx, qy), (hx, hy), (bx, by), (px, py) = _hull_profile(length_m, beam_m)[:5]
+    points = {"quarter_stbd": [qx, qy, deck_z_m], "shoulder_stbd": [hx, hy, deck_z_m],
+              "stem_stbd": [bx, by, deck_z_m], "stem_stbd_low": [bx, by, stem_low_z_m],
+              "stem_port": [px, py, deck_z_m], "stem_port_low": [px, py, stem_low_z_m]}
+    return Target("hull", "points", points, line_edges=(
+        ("quarter_stbd", "shoulder_stbd"), ("shoulder_stbd", "stem_stbd"), ("stem_stbd", "stem_stbd_low"),
+        ("stem_port", "stem_port_low")))
+
+
+def _hull(length_m: float, beam_m: float, deck_z_m: float, keel_z_m: float) -> Body:
+    """A box-ish hull: parallel middle body, a bow tapering to a narrow stem, a squared stern."""
+    profile = _hull_profile(length_m, beam_m)
     topsides, bottom, deck = (0.52, 0.53, 0.56), (0.45, 0.12, 0.10), (0.20, 0.25, 0.21)
     return prism_body("hull", profile, 2, (keel_z_m, deck_z_m), (topsides, bottom, deck),
                       layer=0, clip_at_water=True)
@@ -98,7 +125,9 @@ def default_scene(resolution_wh: tuple[int, int] = REFERENCE_WH) -> Scene:
 
     Vessel axes: CoG on the waterline amidships; deck at z = +0.10 m, keel at -0.13 m.
     Cubes on the centreline at x = +0.70 m (``cube_fwd``) and -0.60 m (``cube_aft``);
-    the bridge block spans x = -1.05 .. -0.80 m, 0.30 m wide, 0.14 m tall. The camera
+    the bridge block spans x = -1.05 .. -0.80 m, 0.30 m wide, 0.14 m tall. The vessel
+    also declares the hull's own straight edges on the camera's side as a target
+    (:func:`hull_edges_target`, named ``hull``). The camera
     stands on the starboard-forward quarter, ~3.1 m from the model, 1.35 m above the
     water, looking down ~24 deg, so each cube shows its top, forward and starboard faces.
     """
@@ -106,7 +135,7 @@ def default_scene(resolution_wh: tuple[int, int] = REFERENCE_WH) -> Scene:
     fwd, fwd_body = _cube("cube_fwd", 0.70, deck_z, 0.08)
     aft, aft_body = _cube("cube_aft", -0.60, deck_z, 0.08)
     bridge, bridge_body = _bridge(deck_z)
-    vessel = Vessel("synthetic 1:100 model", (fwd, aft, bridge), scale=100.0)
+    vessel = Vessel("synthetic 1:100 model", (fwd, aft, bridge, hull_edges_target(2.6, 0.40, deck_z)), scale=100.0)
     bodies = (_hull(2.6, 0.40, deck_z, -0.13), bridge_body, fwd_body, aft_body)
     T = look_at((2.0, -2.1, 1.35), (0.05, 0.0, 0.10))
     return Scene(vessel, bodies, study_camera(resolution_wh), T, Surface(level_m=0.0), Lighting())
