@@ -263,20 +263,22 @@ def truth_offset(truth_motions: np.ndarray, measured: np.ndarray,
     ``measured`` (M, 6) are consecutive frames' motions (NaN rows where not measured); the
     truth (N, 6) is relative to loop frame 0. For every start k the truth of loop frames
     k, k+1, ... is compared, re-referenced to frame k when ``rereference`` (the run's zero
-    is its own first frame) or as it is (the run's zero is loop frame 0). Returns ``(k,
-    worst translation error m, worst rotation error deg)`` of the best k.
+    is its own first frame) or as it is (the run's zero is loop frame 0). The best k has the
+    smallest RMS translation error (the worst single frame is too noisy a judge on the
+    twice-compressed stream: one frame's shift of the loop moves it by about as much).
+    Returns ``(k, worst translation error m, worst rotation error deg)`` of the best k.
     """
     from vesselmotion.motion.poses import motions_from_poses
     from vesselmotion.synth.motions import T_earth_from_vessel
 
     T = T_earth_from_vessel(truth_motions)
     n, m = len(T), len(measured)
-    best = (0, np.inf, np.inf)
+    best, best_rms = (0, np.inf, np.inf), np.inf
     for k in range(n):
         seq = T[(k + np.arange(m)) % n]
         expected = motions_from_poses(seq, seq[0]) if rereference else truth_motions[(k + np.arange(m)) % n]
         err = np.abs(expected - measured)
-        score = (k, float(np.nanmax(err[:, :3])), float(np.nanmax(err[:, 3:])))
-        if score[1] < best[1]:
-            best = score
+        rms = float(np.sqrt(np.nanmean(err[:, :3] ** 2)))
+        if rms < best_rms:
+            best, best_rms = (k, float(np.nanmax(err[:, :3])), float(np.nanmax(err[:, 3:]))), rms
     return best
