@@ -143,8 +143,8 @@ def test_a_long_edge_is_sampled_sparsely_and_its_span_is_its_length():
     poly = np.array([[-0.17, -0.05], [-0.17, 0.05], [0.15, 0.06], [0.15, -0.06]])
     img = cv2.GaussianBlur(_render_polygon(cam, poly).astype(np.float32), (0, 0), 0.7)
     ends = np.array([_segment_cam(poly[i], poly[(i + 1) % 4]) for i in range(4)])
-    dense = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0, max_samples=10_000), None)
-    sparse = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0, max_samples=30), None)
+    dense = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0, spacing_px=1.0, max_samples=10_000), None)
+    sparse = measure_edges(img, cam, ends, EdgeSearch(radius_px=4.0, spacing_px=1.0, max_samples=30), None)
     for i, (d, s) in enumerate(zip(dense, sparse)):
         a, b = (p * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]] for p in (poly[i], poly[(i + 1) % 4]))
         length = float(np.linalg.norm(b - a))

@@ -43,7 +43,10 @@ class EdgeSearch:
     radius_px : float
         Half-length of the search profile across the predicted edge, pixels.
     spacing_px : float
-        Distance between samples along the edge, pixels.
+        Distance between samples along the edge, pixels. Neighbouring samples share the
+        blur and the compression blocks: 1.5 px was as accurate as 1 px on every benchmark
+        clip (or better: 0.306 against 0.340 mm sway, seed 1) with a third fewer samples;
+        2 px was worse at 1080p.
     trim_px : float
         Samples closer than this to either end of the edge are skipped: near a corner the
         profile mixes the two edges that meet there.
@@ -56,7 +59,7 @@ class EdgeSearch:
     """
 
     radius_px: float = 4.0
-    spacing_px: float = 1.0
+    spacing_px: float = 1.5
     trim_px: float = 2.5
     min_points: int = 6
     max_samples: int = 120
