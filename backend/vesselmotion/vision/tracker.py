@@ -277,7 +277,10 @@ class VesselTracker:
             if keep.all() or keep.sum() < self.config.min_points:
                 break
             obs = [o for o, k in zip(obs, keep) if k]
-        if self._refine and self.config.weighted and len(edges) >= 3:
+        # The refinement polishes well-located edges: not in a wide acquisition search, whose
+        # edges may still be neighbours caught by mistake (the corner solve's outlier test
+        # throws those out; a pose laid on them would be pulled off).
+        if self._refine and self.config.weighted and len(edges) >= 3 and radius <= self.config.search_radius_px:
             R, t, res = self._on_edges(edges, obs, R, t)
         T = _T(R, t)
         return FrameMeasurement("ok", T, float(np.sqrt(np.mean(res**2))), tuple(obs), _per_target_rms(obs, res))
