@@ -7,6 +7,8 @@ truth.csv), and the study's figures are the ones quoted in issue 4.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -30,8 +32,10 @@ from vesselmotion.formats.motions import read_motions
 from vesselmotion.synth.presets import single_cube_scene
 from vesselmotion.vision.detect_cuboid import DetectConfig, LabellingConfig
 from vesselmotion.vision.pose import SolverConfig
+from vesselmotion.vision.tracker import TrackerConfig
 
-SOLVERS = {"sqpnp": SolverConfig(method="sqpnp"), "posit": SolverConfig(method="posit", refine=False)}
+SOLVERS = {"sqpnp": SolverConfig(method="sqpnp"), "posit": SolverConfig(method="posit", refine=False),
+           "sqpnp + edge refinement": TrackerConfig(solver=SolverConfig(method="sqpnp"), model_refine=True)}
 #: A close camera aimed at the cube: only small moves are rendered here.
 SMALL = VerificationSetup(resolution_wh=(960, 540), distance_m=1.2, aim_m=(0.0, 0.0, 0.0), seed=3)
 
@@ -90,9 +94,9 @@ def test_a_few_poses_are_measured_close_to_the_renderers_truth(small_run):
 def test_the_table_prints_both_solvers_beside_the_study(small_run):
     _, _, reports = small_run
     text = format_report(reports, SMALL)
-    assert "solver sqpnp" in text and "solver posit" in text
+    assert "solver sqpnp" in text and "solver posit" in text and "solver sqpnp + edge refinement" in text
     rows = [line for line in text.splitlines() if line.startswith(("surge", "yaw"))]
-    assert len(rows) == 4 and all(line.endswith("ok") for line in rows)
+    assert len(rows) == 2 * len(SOLVERS) and all(line.endswith("ok") for line in rows)
     assert all("4.90" in line for line in rows if line.startswith("surge"))
     assert all("0.40" in line for line in rows if line.startswith("yaw"))
     assert "target |error| of rotations <= 0.05 deg" in text
@@ -131,7 +135,12 @@ def test_no_cases_give_an_empty_table():
 
 def test_the_command_is_registered():
     out = CliRunner().invoke(main, ["bench", "verification", "--help"])
-    assert out.exit_code == 0 and "static tests" in out.output
+    assert out.exit_code == 0 and "static tests" in out.output and "+edges" in out.output
+
+
+def test_an_unknown_solver_suffix_is_refused_with_its_name(tmp_path):
+    out = CliRunner().invoke(main, ["bench", "verification", "--solvers", "sqpnp+magic", "--workdir", str(tmp_path)])
+    assert out.exit_code == 2 and "sqpnp+magic" in out.output and "--solvers" in out.output
 
 
 def test_case_results_report_the_largest_cross_talk():
@@ -160,3 +169,33 @@ def test_a_still_pose_seen_in_several_frames_is_their_mean_pose():
     assert mean_result([result(0.0, 0.0), failed, failed]).status == "refused"
     assert "2 of 3 frames failed" in mean_result([result(0.0, 0.0), failed, failed]).reason
     assert mean_result([result(0.0, 0.0), result(0.0, 0.0), failed]).status == "ok"
+
+
+def test_a_pose_the_detector_cannot_label_is_measured_from_an_operators_seed(tmp_path):
+    """Pitched 45 deg, the lone cube shows two faces that fit two labellings equally: the
+    detector refuses (a failed row), and with seeding on the row is measured from an
+    operator's clicks, close to the truth, and says it was seeded."""
+    case = [StaticCase("pitch", 45.0, 0.18)]
+    solvers = {"sqpnp": SolverConfig(method="sqpnp"),
+               "edges": TrackerConfig(solver=SolverConfig(method="sqpnp"), model_refine=True)}
+    plain = run_verification(replace(SMALL, seed_refused=False), tmp_path / "a", solvers, case)
+    assert all(r.cases[0].status == "refused" and "ambiguous" in r.cases[0].reason for r in plain)
+    both = run_verification(SMALL, tmp_path / "b", solvers, case)
+    for rep in both:  # the refinement too: it does not run in the seed's wide search
+        row = rep.cases[0]
+        assert row.status == "seeded" and abs(row.error) < 0.5, (rep.label, row.status, row.reason)
+        assert rep.reference.status == "ok" and not rep.reference.seeded  # the reference was found unaided
+    seeded = both[0]
+    text = format_report([seeded], SMALL)
+    assert next(s for s in text.splitlines() if s.startswith("pitch")).endswith("seeded")
+    assert "operator's seed" in text
+
+
+def test_the_edge_refinement_measures_the_seeded_45_degree_pitch(tmp_path):
+    """At the bench's own set-up (1080p, render seed 3), a seeded pitch of 45 deg measured
+    with the model-based refinement: the seed's wide first search catches neighbouring edges,
+    and a pose laid onto those was lost (the refinement now waits for the narrow searches)."""
+    edges = {"edges": TrackerConfig(solver=SolverConfig(method="sqpnp"), model_refine=True)}
+    (rep,) = run_verification(VerificationSetup(seed=3), tmp_path, edges, [StaticCase("pitch", 45.0, 0.18)])
+    row = rep.cases[0]
+    assert row.status == "seeded" and abs(row.error) < 0.2, (row.status, row.reason)

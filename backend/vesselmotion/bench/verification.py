@@ -53,7 +53,7 @@ from ..synth.presets import look_at, single_cube_scene
 from ..synth.render import RenderOptions
 from ..synth.scene import Scene
 from ..synth.truth import truth_points
-from ..synth.writer import H264Writer, render_static
+from ..synth.writer import H264Writer, render_static, seed_from_truth
 from ..vision.camera import CameraModel
 from ..vision.detect_cuboid import DetectConfig, LabellingConfig, detect_vessel
 from ..vision.pose import SolverConfig
@@ -137,6 +137,9 @@ class VerificationSetup:
     ``frames_per_pose`` > 1 renders that many frames of each still pose (each with its own
     sensor noise, as a short video of the model held still) and measures the mean of their
     poses; 1 (the default) measures one image per pose, as the study did its photographs.
+    ``seed_refused``: an image the detector refuses (e.g. two faces that fit two labellings
+    equally) is measured from an operator's seed instead, as the study's corners were
+    picked, and its row says "seeded"; False leaves it a failed row.
     """
 
     resolution_wh: tuple[int, int] = (1920, 1080)
@@ -151,6 +154,7 @@ class VerificationSetup:
     crf: int = 18
     viewing_side: str = "starboard bow"
     frames_per_pose: int = 1
+    seed_refused: bool = True
 
     def __post_init__(self) -> None:
         if self.codec not in ("png", "h264"):
@@ -199,35 +203,45 @@ class ImageResult:
     n_points: int = 0
     rms_px: float = float("nan")
     reason: str = ""
+    seeded: bool = False
 
     def __post_init__(self) -> None:
         if (self.status == "ok") != (self.T_cam_from_vessel is not None):
             raise ValueError("an ok image result has a pose and a failed one has none")
 
 
-def measure_image(image: np.ndarray | None, camera: CameraModel, vessel, solvers: dict[str, SolverConfig],
-                  detect: DetectConfig) -> dict[str, ImageResult]:
+def measure_image(image: np.ndarray | None, camera: CameraModel, vessel,
+                  solvers: dict[str, SolverConfig | TrackerConfig], detect: DetectConfig,
+                  seed_targets: dict | None = None) -> dict[str, ImageResult]:
     """Measure one image on its own with each solver: unaided detection, then tracker initialisation.
 
-    ``solvers`` maps a label to a :class:`SolverConfig`; ``image`` None (undecodable) fails every solver.
+    ``solvers`` maps a label to a :class:`SolverConfig` (default tracking) or a whole
+    :class:`TrackerConfig` (e.g. with the model-based refinement); ``image`` None
+    (undecodable) fails every solver. ``seed_targets`` (``{target: {point: (x, y)}}``, an
+    operator's clicks): used when the detector refuses the image, as an operator would seed
+    it; such results are marked ``seeded``.
     """
     if image is None:
         return {label: ImageResult("decode_error", reason="the frame could not be decoded") for label in solvers}
+    seeded = False
     try:
-        found = detect_vessel(image, camera, vessel, detect)
+        targets = detect_vessel(image, camera, vessel, detect).targets
     except TrackingError as err:
-        return {label: ImageResult("refused", reason=f"detection: {err}") for label in solvers}
+        if seed_targets is None:
+            return {label: ImageResult("refused", reason=f"detection: {err}") for label in solvers}
+        targets, seeded = seed_targets, True
     out = {}
     for label, solver in solvers.items():
         try:
-            m = VesselTracker(camera, vessel, TrackerConfig(solver=solver)).initialise(image, found.targets)
+            config = solver if isinstance(solver, TrackerConfig) else TrackerConfig(solver=solver)
+            m = VesselTracker(camera, vessel, config).initialise(image, targets)
         except TrackingError as err:
-            out[label] = ImageResult("lost", reason=f"tracker: {err}")
+            out[label] = ImageResult("lost", reason=f"tracker: {err}", seeded=seeded)
             continue
         if m.status != "ok":
-            out[label] = ImageResult(m.status, None, m.n_points, m.rms_px, f"{label}: {m.status}")
+            out[label] = ImageResult(m.status, None, m.n_points, m.rms_px, f"{label}: {m.status}", seeded)
         else:
-            out[label] = ImageResult("ok", m.T_cam_from_vessel, m.n_points, m.rms_px)
+            out[label] = ImageResult("ok", m.T_cam_from_vessel, m.n_points, m.rms_px, seeded=seeded)
     return out
 
 
@@ -243,7 +257,8 @@ def mean_result(results: list[ImageResult]) -> ImageResult:
     T = np.eye(4)
     T[:3, :3] = mean_rotation(np.array([r.T_cam_from_vessel[:3, :3] for r in ok]))
     T[:3, 3] = np.mean([r.T_cam_from_vessel[:3, 3] for r in ok], axis=0)
-    return ImageResult("ok", T, int(round(np.mean([r.n_points for r in ok]))), float(np.mean([r.rms_px for r in ok])))
+    return ImageResult("ok", T, int(round(np.mean([r.n_points for r in ok]))), float(np.mean([r.rms_px for r in ok])),
+                       seeded=any(r.seeded for r in ok))
 
 
 @dataclass(frozen=True)
@@ -292,7 +307,7 @@ def case_results(cases, results: list[ImageResult], frames_in_view=None) -> list
             out.append(CaseResult(case, res.status, None, bool(seen), res.n_points, res.rms_px, res.reason))
         else:
             m = motions_from_poses(res.T_cam_from_vessel[None], ref.T_cam_from_vessel)[0]
-            out.append(CaseResult(case, "ok", m, bool(seen), res.n_points, res.rms_px))
+            out.append(CaseResult(case, "seeded" if res.seeded else "ok", m, bool(seen), res.n_points, res.rms_px))
     return out
 
 
@@ -319,6 +334,7 @@ def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: P
     """Render (or re-use) the images and return them greyscale, decoded from the clip for "h264"."""
     stamp = folder / "bench-params.json"
     params = {**asdict(setup), "poses": poses.tolist()}
+    params.pop("seed_refused")  # how the images are measured, not what they show
     if not (stamp.exists() and json.loads(stamp.read_text()) == json.loads(json.dumps(params))):
         for old in folder.glob("image_*.png"):  # a longer earlier run would leave extra images
             old.unlink()
@@ -335,7 +351,7 @@ def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: P
         return [frame.image for frame in src]
 
 
-def run_verification(setup: VerificationSetup, folder, solvers: dict[str, SolverConfig],
+def run_verification(setup: VerificationSetup, folder, solvers: dict[str, SolverConfig | TrackerConfig],
                      cases=None) -> list[SolverReport]:
     """Render the reference and every case's pose, measure each image, and compare with the truth.
 
@@ -344,8 +360,8 @@ def run_verification(setup: VerificationSetup, folder, solvers: dict[str, Solver
     setup : VerificationSetup
     folder : str or Path
         Where the images are rendered (re-used when the set-up and poses match).
-    solvers : dict of str -> SolverConfig
-        Label -> solver; every image is measured with each.
+    solvers : dict of str -> SolverConfig or TrackerConfig
+        Label -> solver (or whole tracking configuration); every image is measured with each.
     cases : sequence of StaticCase, optional
         Defaults to :func:`static_cases` (the study's 24 tests).
     """
@@ -359,7 +375,9 @@ def run_verification(setup: VerificationSetup, folder, solvers: dict[str, Solver
     if len(images) != poses.shape[0] * n:
         raise RuntimeError(f"{folder}: rendered {poses.shape[0] * n} frames but read back {len(images)} images")
     detect = DetectConfig(labelling=LabellingConfig(viewing_side=setup.viewing_side, max_tilt_deg=_MAX_TILT_DEG))
-    measured = [measure_image(img, scene.camera, scene.vessel, solvers, detect) for img in images]
+    seeds = _operator_seeds(scene, np.repeat(poses, n, axis=0), setup.seed) if setup.seed_refused else None
+    measured = [measure_image(img, scene.camera, scene.vessel, solvers, detect, None if seeds is None else seeds[k])
+                for k, img in enumerate(images)]
     per_image = [{label: mean_result([m[label] for m in measured[k * n:(k + 1) * n]]) for label in solvers}
                  for k in range(poses.shape[0])]
     view = in_frame(scene, poses)
@@ -369,6 +387,14 @@ def run_verification(setup: VerificationSetup, folder, solvers: dict[str, Solver
         reports.append(SolverReport(label, results[0], tuple(case_results(cases, results, view)),
                                     _reference_error(results[0], scene)))
     return reports
+
+
+def _operator_seeds(scene: Scene, poses: np.ndarray, seed: int) -> list[dict]:
+    """Per image, an operator's clicks on the visible corners: the renderer's positions, each
+    off by up to 2 px (as ``vesselmotion synth`` writes seed.json)."""
+    rng = np.random.default_rng(seed + 7919)
+    T_ev = T_earth_from_vessel(poses)
+    return [seed_from_truth(truth_points(scene, T), 0, rng).targets for T in T_ev]
 
 
 def _fmt(v: float | None, rotation: bool) -> str:
@@ -421,7 +447,9 @@ def format_report(reports: list[SolverReport], setup: VerificationSetup) -> str:
     lines = [f"bench verification (the study's static tests): {setup.describe()}",
              f"each image measured on its own: unaided detection (viewing side {setup.viewing_side!r}) -> "
              "edge-fitted corners -> pose" + ("" if setup.frames_per_pose == 1 else " (then each pose's frames averaged)")
-             + "; motions relative to the reference image"]
+             + "; motions relative to the reference image"
+             + ("; an image the detector refuses is measured from an operator's seed (renderer's corners, "
+                "<= 2 px off): its row says 'seeded'" if setup.seed_refused else "")]
     for rep in reports:
         ref = rep.reference
         ref_text = (f"ok, {ref.n_points} points, rms {ref.rms_px:.3f} px" if ref.status == "ok"

@@ -14,6 +14,7 @@ from ..bench.accuracy import ClipFiles, decode_rate, format_table, run_solver
 from ..motion.smoothing import SmootherConfig
 from ..synth.scene import TargetShift
 from ..vision.pose import DEFAULT_SOLVER, SolverConfig
+from ..vision.tracker import TrackerConfig
 from . import main
 
 
@@ -141,20 +142,32 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
 @click.option("--crf", type=click.IntRange(0, 51), default=18, show_default=True, help="H.264 quality (--codec h264).")
 @click.option("--workdir", type=click.Path(file_okay=False), default="data/bench/verification", show_default=True,
               help="Where the images are rendered (re-used when the set-up matches).")
-@click.option("--solvers", default=f"{DEFAULT_SOLVER},posit", show_default=True,
-              help="Comma-separated solvers to compare (posit without refinement: the study's).")
+@click.option("--solvers", default=f"{DEFAULT_SOLVER},{DEFAULT_SOLVER}+edges,posit", show_default=True,
+              help="Comma-separated solvers to compare (posit without refinement: the study's; a '+edges' "
+                   "suffix adds the model-based refinement on the edge lines, as process --model-refine).")
 @click.option("--frames-per-pose", type=click.IntRange(min=1), default=1, show_default=True,
               help="Frames of each still pose, measured as their mean pose (1: one photograph, as the study).")
-def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose):
+@click.option("--seed-refused/--no-seed-refused", default=True, show_default=True,
+              help="Measure an image the detector refuses (an ambiguous labelling) from an operator's seed "
+                   "(the renderer's corners, <= 2 px off) instead of leaving a failed row; such rows say 'seeded'.")
+def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose, seed_refused):
     """The study's static tests (Tables 1-6): one cube displaced and rotated, each pose measured on its own."""
     from ..bench.verification import VerificationSetup, format_report, run_verification
 
     wh = _resolution(resolution)
-    setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf, frames_per_pose=frames_per_pose)
+    setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf, frames_per_pose=frames_per_pose,
+                              seed_refused=seed_refused)
     configs = {}
-    for name in [s.strip() for s in solvers.split(",") if s.strip()]:
+    for spec in [s.strip() for s in solvers.split(",") if s.strip()]:
+        name, _, extra = spec.partition("+")
+        if extra not in ("", "edges"):
+            raise click.BadParameter(f"{spec!r}: a solver name, optionally with '+edges'", param_hint="--solvers")
         label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
-        configs[label] = SolverConfig(method=name, refine=name != "posit")
+        solver = SolverConfig(method=name, refine=name != "posit")
+        if extra:
+            configs[label + " + edge refinement"] = TrackerConfig(solver=solver, model_refine=True)
+        else:
+            configs[label] = solver
     folder = Path(workdir) / (f"{wh[0]}x{wh[1]}-seed{seed}-{codec}" + (f"-crf{crf}" if codec == "h264" else "")
                               + (f"-x{frames_per_pose}" if frames_per_pose > 1 else ""))
     click.echo(format_report(run_verification(setup, folder, configs), setup))
