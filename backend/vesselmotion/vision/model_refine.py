@@ -40,8 +40,8 @@ __all__ = ["EdgeObs", "EdgePose", "refine_pose_on_edges", "LINE_SIGMA_SCALE", "M
 #: for long and short, strong and weak edges. So an edge is weighted by that deviation
 #: scaled by LINE_SIGMA_SCALE, floored at MIN_LINE_SIGMA_PX: short or poorly fitted edges
 #: count less, as they should. Measured per-frame error (camera known, 3 seeds, with the
-#: hull's sheer line): surge 0.49-0.55 mm with the earlier flat weighting (floor 0.1 px),
-#: 0.42-0.44 mm with this one.
+#: hull's sheer line): surge 0.48-0.55 mm with the earlier flat weighting (floor 0.1 px),
+#: 0.40-0.44 mm with this one.
 LINE_SIGMA_SCALE = 3.0
 MIN_LINE_SIGMA_PX = 0.03
 
@@ -103,11 +103,10 @@ class _Problem:
         self.uv = np.asarray(pts_und_px, dtype=float).reshape(-1, 2)
         self.w = 1.0 / np.maximum(np.asarray(pts_sigma, dtype=float).reshape(-1), 1e-3)
 
-    def edge_terms(self, R: np.ndarray, t: np.ndarray):
+    def edge_offsets(self, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Each edge's projected ends' distances from its line (E, 2), pixels."""
         ab = _ideal(self.K, self.ends @ R.T + t)
-        r = np.einsum("eij,ej->ei", ab, self.n) - self.d[:, None]
-        length = np.linalg.norm(ab[:, 1] - ab[:, 0], axis=1)
-        return r, length
+        return np.einsum("eij,ej->ei", ab, self.n) - self.d[:, None]
 
     def _project(self, P: np.ndarray, R: np.ndarray, t: np.ndarray):
         """Ideal pixels of vessel-axis points P (..., 3) and their Jacobian (..., 2, 6) with
@@ -116,7 +115,7 @@ class _Problem:
         Pc = RP + t
         fx, fy = self.K[0, 0], self.K[1, 1]
         z = Pc[..., 2]
-        uv = np.stack([fx * Pc[..., 0] / z + self.K[0, 2], fy * Pc[..., 1] / z + self.K[1, 2]], axis=-1)
+        uv = _ideal(self.K, Pc)
         dpc = np.zeros(P.shape[:-1] + (2, 3))
         dpc[..., 0, 0] = fx / z
         dpc[..., 0, 2] = -fx * Pc[..., 0] / z**2
@@ -199,7 +198,7 @@ def refine_pose_on_edges(edges: list[EdgeObs], camera: CameraModel, R0, t0, poin
     # occluding object): one bad edge spreads its pull over its neighbours, so only the
     # worst is dropped before solving again.
     for _ in range(max_outliers):
-        r, _ = prob.edge_terms(R, t)
+        r = prob.edge_offsets(R, t)
         mid = np.where(keep, np.abs(r.mean(axis=1)), 0.0)
         limit = max(outlier_px, 4 * float(np.median(mid[keep])))
         worst = int(np.argmax(mid))
@@ -208,5 +207,5 @@ def refine_pose_on_edges(edges: list[EdgeObs], camera: CameraModel, R0, t0, poin
         keep[worst] = False
         R, t, more = _gauss_newton(prob, R, t, keep, max_iterations)
         it += more
-    r, _ = prob.edge_terms(R, t)
+    r = prob.edge_offsets(R, t)
     return EdgePose(R, t.copy(), r.mean(axis=1), keep, it)
