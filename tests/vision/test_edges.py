@@ -156,3 +156,46 @@ def test_a_long_edge_is_sampled_sparsely_and_its_span_is_its_length():
             assert abs(ln.span_px - (length - 5.0)) < max(3.0, (length - 5.0) / max(ln.n_points - 1, 1) + 1.0)
             for p in (a, b):
                 assert abs(p @ ln.normal - ln.offset) < 0.03
+
+
+def _px_to_norm(cam: CameraModel, xy_px) -> np.ndarray:
+    K = cam.camera_matrix
+    return (np.asarray(xy_px, dtype=float) - [K[0, 2], K[1, 2]]) / [K[0, 0], K[1, 1]]
+
+
+def test_a_weak_edge_at_an_acute_corner_is_not_captured_by_the_bright_face_beside_it():
+    # A cube's side face seen obliquely: dark (76) against the floor (90), so its outer edge
+    # C-D is weak (14 grey levels), and at corner C it meets, 40 deg away, the edge of the
+    # bright top face (180). Within ~5 px of C the weak edge's profiles also cross the bright
+    # edge, 7 times stronger: taking that peak bent the measured line by 2.5 px at C.
+    cam = _camera([0, 0, 0, 0, 0])
+    C, D, E, F, G, H = (60, 30), (60, 95), (85, 105), (85, 60), (110, 35), (70, 5)
+    dark = _render_polygon(cam, _px_to_norm(cam, [C, D, E, F]), fg=76.0, bg=0.0)
+    top = _render_polygon(cam, _px_to_norm(cam, [C, F, G, H]), fg=180.0, bg=0.0)
+    floor = 90.0 * (1 - dark / 76.0 - top / 180.0)
+    img = cv2.GaussianBlur((floor + dark + top).astype(np.float32), (0, 0), 0.7)
+    seg = [_segment_cam(*_px_to_norm(cam, [a, b])) for a, b in ((C, D), (C, F), (C, H))]
+    lines = measure_edges(img, cam, np.array(seg), EdgeSearch(radius_px=4.0), None)
+    weak = lines[0]
+    assert weak is not None
+    for p in (C, D):  # the true ends lie on the measured line
+        assert abs(weak.normal @ np.asarray(p, float) - weak.offset) < 0.03
+
+
+def test_corner_trims_grow_at_acute_corners_only():
+    from vesselmotion.vision.edges import corner_trims
+
+    cam = _camera([0, 0, 0, 0, 0])
+    O, A, B, R = (80, 60), (80, 110), (80 + 50 * np.sin(np.radians(30)), 60 + 50 * np.cos(np.radians(30))), (130, 60)
+    seg = np.array([_segment_cam(*_px_to_norm(cam, [O, p])) for p in (A, B, R)])
+    t = corner_trims(cam, seg, 2.5, 3.0)
+    # O-A and O-B meet at 30 deg: 3 / tan 30 = 5.2 px; O-R is 60 deg from O-B, 90 from O-A.
+    assert t[0, 0] == pytest.approx(3.0 / np.tan(np.radians(30)), rel=1e-3)
+    assert t[1, 0] == pytest.approx(3.0 / np.tan(np.radians(30)), rel=1e-3)
+    assert t[2, 0] == pytest.approx(max(2.5, 3.0 / np.tan(np.radians(60))), rel=1e-3)
+    assert np.allclose(t[:, 1], 2.5)  # the far ends meet nothing
+    # A short edge keeps at least keep_px to be measured on.
+    short = np.array([_segment_cam(*_px_to_norm(cam, [O, (80, 72)])), seg[1]])
+    ts = corner_trims(cam, short, 2.5, 3.0, keep_px=6.0)
+    assert 12 - ts[0].sum() == pytest.approx(6.0, abs=1e-6)
+    assert np.allclose(corner_trims(cam, seg, 2.5, 0.0), 2.5)  # clearance 0: the plain trim

@@ -56,6 +56,10 @@ class EdgeSearch:
         Most samples along one edge: a longer edge is sampled more sparsely. Its errors are
         correlated over many pixels (compression blocks), so denser samples would add time,
         not information (a hull's sheer line spans 600 px and more).
+    corner_clearance_px : float
+        Where two measured edges meet at an acute angle theta, the end is trimmed to
+        ``corner_clearance_px / tan(theta)`` (:func:`corner_trims`); 0 turns this off. 3 px
+        was best of 2, 3 and 4 on the benchmark clip and on the static tests.
     """
 
     radius_px: float = 4.0
@@ -63,6 +67,7 @@ class EdgeSearch:
     trim_px: float = 2.5
     min_points: int = 6
     max_samples: int = 120
+    corner_clearance_px: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -96,7 +101,7 @@ class EdgeLine:
     span_px: float = 0.0
 
 
-def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: float, trim_px: float,
+def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: float, trim_px,
                     max_samples: int | None = None):
     """Sample points along 3-D segments, projected with distortion (at most ``max_samples``
     per segment: a longer one is sampled more sparsely).
@@ -105,6 +110,9 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     ----------
     ends_cam_m : ndarray (E, 2, 3)
         Segment end points in camera axes, metres.
+    trim_px : float or ndarray (E, 2)
+        Length not sampled at each end, pixels (one value for all, or per end:
+        :func:`corner_trims`).
 
     Returns
     -------
@@ -122,13 +130,15 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     ends_px = camera.project(ends.reshape(-1, 3)).reshape(-1, 2, 2)
     length = np.linalg.norm(ends_px[:, 1] - ends_px[:, 0], axis=1)
     fracs, segs = [], []
+    trims = np.broadcast_to(np.asarray(trim_px, dtype=float), (ends.shape[0], 2))
     for i, L in enumerate(length):
-        usable = L - 2 * trim_px
+        t0, t1 = trims[i]
+        usable = L - t0 - t1
         if usable <= spacing_px:
             continue
         step = spacing_px if max_samples is None else max(spacing_px, usable / max(max_samples - 1, 1))
         n = int(usable // step) + 1
-        along_px = trim_px + 0.5 * (usable - (n - 1) * step) + np.arange(n) * step
+        along_px = t0 + 0.5 * (usable - (n - 1) * step) + np.arange(n) * step
         fracs.append(along_px / L)
         segs.append(np.full(n, i))
     if not fracs:
@@ -148,12 +158,52 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     return xy, normal, seg
 
 
+def corner_trims(camera: CameraModel, ends_cam_m: np.ndarray, trim_px: float, clearance_px: float,
+                 keep_px: float = 0.0) -> np.ndarray:
+    """Per edge end (E, 2), the length (px) not sampled: ``trim_px``, and more where another
+    of the edges meets this one at that end at an acute angle in the image.
+
+    A sample ``t`` px from the corner along edge A has edge B (at angle theta) ``t tan theta``
+    away along its profile; closer than ``clearance_px`` B's blurred step lies inside the
+    centroid window and pulls the edge point towards B (0.2-0.4 px measured 2.5-4 px from
+    the corner of a narrow face on an exactly rendered cube). So the end is trimmed to
+    ``clearance_px / tan theta``, at most a third of the edge, and never so much that less
+    than ``keep_px`` of it is left (a small, far face still needs enough points for its
+    lines). Ends are shared when their 3-D points coincide.
+    """
+    ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
+    E = ends.shape[0]
+    out = np.full((E, 2), float(trim_px))
+    if E < 2 or clearance_px <= 0:
+        return out
+    px = camera.project(ends.reshape(-1, 3)).reshape(E, 2, 2)
+    length = np.linalg.norm(px[:, 1] - px[:, 0], axis=1)
+    pts = ends.reshape(-1, 3)  # end k of edge e is row 2e + k
+    tol = 1e-9 * max(float(np.abs(pts).max()), 1.0)
+    shared = np.abs(pts[:, None, :] - pts[None, :, :]).max(axis=2) <= tol
+    edge = np.repeat(np.arange(E), 2)
+    shared &= edge[:, None] != edge[None, :]
+    leave = (px[:, ::-1] - px).reshape(-1, 2)  # from each end towards the edge's other end
+    leave /= np.maximum(np.linalg.norm(leave, axis=1, keepdims=True), 1e-9)
+    cos = np.where(shared, leave @ leave.T, -1.0).max(axis=1)  # the most acute neighbour
+    tan = np.sqrt(np.maximum(1 - cos * cos, 1e-12)) / np.maximum(cos, 1e-12)
+    want = np.where(cos > 1e-6, np.minimum(clearance_px / tan, np.repeat(length, 2) / 3), 0.0)
+    out = np.maximum(out, want.reshape(E, 2))
+    # The extra trim gives way on edges too short to afford it, half from each end.
+    extra = out - trim_px
+    room = np.maximum(length - 2 * trim_px - keep_px, 0.0)
+    scale = np.where(extra.sum(axis=1) > room, room / np.maximum(extra.sum(axis=1), 1e-9), 1.0)
+    return trim_px + extra * scale[:, None]
+
+
 def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius_px: float,
-                   polarity: np.ndarray):
+                   polarity: np.ndarray, seg: np.ndarray | None = None):
     """Sub-pixel gradient peak along each profile (coarse peak, then centroid).
 
     Returns (offset_px (M,), strength (M,), sign (M,), valid (M,)). ``polarity`` (M,) is
-    +1/-1 where the edge's sign is known, 0 where any sign is accepted.
+    +1/-1 where the edge's sign is known, 0 where any sign is accepted. ``seg`` (M,), the
+    edge each profile belongs to: a peak counts as strong if it reaches half the profile's
+    maximum *or* half its edge's median peak (:func:`_edge_relative_choice`).
     """
     r = int(np.ceil(radius_px)) + 2  # +1 for the gradient, +1 for the peak test
     k = np.arange(-r, r + 1, dtype=np.float32)
@@ -178,13 +228,38 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     dist = np.abs(np.arange(window.shape[1]) - inner)
     score = np.where(cand, dist[None, :], 10**6)
     j = np.argmin(score, axis=1)
-    valid = cand[np.arange(len(j)), j]
-    jj = j + lo
     rows = np.arange(len(j))
+    valid = cand[rows, j]
+    if seg is not None and len(j):
+        j, valid = _edge_relative_choice(window, is_max, dist, j, valid, seg)
+    jj = j + lo
     sign = np.where(sign_known, polarity, np.sign(g[rows, jj]))
     coarse = (jj - centre).astype(np.float32)
     offset = _centroid_offsets(image, xy, normal, coarse, sign)
     return offset.astype(float), np.maximum(gs[rows, jj], 1e-3).astype(float), sign, valid
+
+
+def _edge_relative_choice(window, is_max, dist, j, valid, seg):
+    """Re-pick each profile's peak with "strong" judged against its own edge.
+
+    Near a corner a weak edge's profiles also cross the strong edge of a neighbouring face
+    (e.g. a dark side face against the floor, 14 grey levels/px, beside the bright top
+    face's edge, 40): the weak edge's peak is then below half of the profile's maximum and
+    the neighbour's peak, the only "strong" one, was taken, 2-4 px off. Measured on an
+    exactly rendered cube the first 10 px of that edge were so taken and bent its line by
+    2.5 px at the corner. Here a peak is strong if it reaches half of the profile's maximum
+    or half of the median peak of its edge's profiles, and the nearest strong peak to the
+    prediction is taken, so the weak edge keeps its own peak wherever it has one.
+    """
+    rows = np.arange(len(j))
+    peak = window[rows, j]
+    floor = 0.5 * _median_by_segment(peak, seg, valid, int(seg.max()) + 1)[seg]
+    cand = is_max & (window > 0) & ((window >= 0.5 * window.max(axis=1, keepdims=True))
+                                    | (window >= floor[:, None]))
+    score = np.where(cand, dist[None, :], 10**6)
+    j2 = np.argmin(score, axis=1)
+    valid2 = cand[rows, j2]
+    return j2, valid2
 
 
 #: The edge point's position is the centroid of the gradient under a Gaussian window of this
@@ -296,20 +371,28 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
     pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
-    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples)
+    trim = corner_trims(camera, ends, search.trim_px, search.corner_clearance_px,
+                        (search.min_points + 2) * search.spacing_px)
+    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, trim, search.max_samples)
     out: list[EdgeLine | None] = [None] * E
     if seg.size == 0:
         return out
-    offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg])
+    offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg], seg)
     und = camera.undistorted_pixels(xy + normal * offset[:, None])
     return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points)
 
 
+#: A point whose gradient peak is more than this many times its edge's median is another edge's.
+STRENGTH_HI = 2.0
+
+
 def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: int):
-    """Robust line per segment: drop weak points (< 0.3 x the segment's mean strength), fit,
-    drop points beyond 3 robust sigmas (at least 0.25 px), refit."""
-    mean_strength = np.bincount(seg, strength * valid, n_seg) / np.maximum(np.bincount(seg, valid, n_seg), 1)
-    keep = valid & (strength >= 0.3 * mean_strength[seg])
+    """Robust line per segment: drop points whose strength is unlike their edge's (below 0.3
+    or above 2 x its median: a peak more than twice as strong is another edge's, e.g. a
+    brighter face's met near a corner), fit, drop points beyond 3 robust sigmas (at least
+    0.25 px), refit."""
+    med = _median_by_segment(strength, seg, valid, n_seg)
+    keep = valid & (strength >= 0.3 * med[seg]) & (strength <= STRENGTH_HI * med[seg])
     counts = np.bincount(seg, keep, n_seg)
     normal, off, res, _ = _fit_lines(pts[keep], strength[keep], seg[keep], n_seg)
     res_all = pts[:, 0] * normal[seg, 0] + pts[:, 1] * normal[seg, 1] - off[seg]
@@ -338,6 +421,23 @@ def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: 
         else:
             out.append(EdgeLine(normal[e], float(off[e]), float(sigma[e]), int(counts[e]),
                                 float(pol[e]) or 1.0, float(med_strength[e]), float(span[e])))
+    return out
+
+
+def _median_by_segment(values, seg, mask, n_seg: int) -> np.ndarray:
+    """Median of ``values[mask]`` per segment (0 where a segment has none)."""
+    out = np.zeros(n_seg)
+    v, sg = values[mask], seg[mask]
+    if v.size == 0:
+        return out
+    order = np.lexsort((v, sg))
+    v, sg = v[order], sg[order]
+    counts = np.bincount(sg, minlength=n_seg)
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    has = counts > 0
+    lo = start + (counts - 1) // 2
+    hi = start + counts // 2
+    out[has] = 0.5 * (v[lo[has]] + v[hi[has]])
     return out
 
 
