@@ -150,10 +150,14 @@ def test_rtsp_frames_carry_camera_times_anchored_to_the_wall_clock(rtsp_loop):
                 break
     captured = np.array([f.captured_s for f in frames[1:]])  # frame 0 may come without a pts
     pts = np.array([f.pts_s for f in frames[1:]])
-    # The camera's spacing (40 ms); the anchor only moves to a less delayed frame, so a
-    # step is at most 40 ms and shorter only by the jitter it removes; never after arrival.
+    delay = np.array([f.received_s for f in frames[1:]]) - pts
+    # The camera's spacing (40 ms). The offset captured - pts is the least arrival delay seen
+    # so far: it only falls, to a less delayed frame's, so a step is at most 40 ms and shorter
+    # exactly by the delay it removes (how much depends on the machine's load: not a bound
+    # to test); never after arrival.
     np.testing.assert_allclose(np.diff(pts), 0.04, atol=1e-6)
-    steps = np.diff(captured)
-    assert np.all(steps <= 0.04 + 1e-6) and np.all(steps > 0.04 - 0.005)
+    offset = captured - pts
+    assert np.all(np.diff(captured) <= 0.04 + 1e-6)
+    np.testing.assert_allclose(offset, np.minimum(offset[0], np.minimum.accumulate(delay)), atol=1e-6)
     assert all(f.captured_s <= f.received_s + 1e-9 for f in frames)
     assert abs(captured[-1] - time.time()) < 2.0
