@@ -188,7 +188,10 @@ def test_corner_trims_grow_at_acute_corners_only():
     cam = _camera([0, 0, 0, 0, 0])
     O, A, B, R = (80, 60), (80, 110), (80 + 50 * np.sin(np.radians(30)), 60 + 50 * np.cos(np.radians(30))), (130, 60)
     seg = np.array([_segment_cam(*_px_to_norm(cam, [O, p])) for p in (A, B, R)])
-    t = corner_trims(cam, seg, 2.5, 3.0)
+    def px(ends):
+        return cam.project(ends.reshape(-1, 3)).reshape(-1, 2, 2)
+
+    t = corner_trims(seg, px(seg), 2.5, 3.0)
     # O-A and O-B meet at 30 deg: 3 / tan 30 = 5.2 px; O-R is 60 deg from O-B, 90 from O-A.
     assert t[0, 0] == pytest.approx(3.0 / np.tan(np.radians(30)), rel=1e-3)
     assert t[1, 0] == pytest.approx(3.0 / np.tan(np.radians(30)), rel=1e-3)
@@ -196,6 +199,6 @@ def test_corner_trims_grow_at_acute_corners_only():
     assert np.allclose(t[:, 1], 2.5)  # the far ends meet nothing
     # A short edge keeps at least keep_px to be measured on.
     short = np.array([_segment_cam(*_px_to_norm(cam, [O, (80, 72)])), seg[1]])
-    ts = corner_trims(cam, short, 2.5, 3.0, keep_px=6.0)
+    ts = corner_trims(short, px(short), 2.5, 3.0, keep_px=6.0)
     assert 12 - ts[0].sum() == pytest.approx(6.0, abs=1e-6)
-    assert np.allclose(corner_trims(cam, seg, 2.5, 0.0), 2.5)  # clearance 0: the plain trim
+    assert np.allclose(corner_trims(seg, px(seg), 2.5, 0.0), 2.5)  # clearance 0: the plain trim

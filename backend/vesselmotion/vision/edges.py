@@ -101,8 +101,8 @@ class EdgeLine:
     span_px: float = 0.0
 
 
-def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: float, trim_px,
-                    max_samples: int | None = None):
+def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: float, trim_px: float,
+                    max_samples: int | None = None, corner_clearance_px: float = 0.0, keep_px: float = 0.0):
     """Sample points along 3-D segments, projected with distortion (at most ``max_samples``
     per segment: a longer one is sampled more sparsely).
 
@@ -110,9 +110,9 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     ----------
     ends_cam_m : ndarray (E, 2, 3)
         Segment end points in camera axes, metres.
-    trim_px : float or ndarray (E, 2)
-        Length not sampled at each end, pixels (one value for all, or per end:
-        :func:`corner_trims`).
+    trim_px : float
+        Length not sampled at each end, pixels; more at acute corners when
+        ``corner_clearance_px`` > 0 (:func:`corner_trims`, which ``keep_px`` bounds).
 
     Returns
     -------
@@ -130,7 +130,7 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     ends_px = camera.project(ends.reshape(-1, 3)).reshape(-1, 2, 2)
     length = np.linalg.norm(ends_px[:, 1] - ends_px[:, 0], axis=1)
     fracs, segs = [], []
-    trims = np.broadcast_to(np.asarray(trim_px, dtype=float), (ends.shape[0], 2))
+    trims = corner_trims(ends, ends_px, trim_px, corner_clearance_px, keep_px)
     for i, L in enumerate(length):
         t0, t1 = trims[i]
         usable = L - t0 - t1
@@ -158,7 +158,7 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     return xy, normal, seg
 
 
-def corner_trims(camera: CameraModel, ends_cam_m: np.ndarray, trim_px: float, clearance_px: float,
+def corner_trims(ends_cam_m: np.ndarray, ends_px: np.ndarray, trim_px: float, clearance_px: float,
                  keep_px: float = 0.0) -> np.ndarray:
     """Per edge end (E, 2), the length (px) not sampled: ``trim_px``, and more where another
     of the edges meets this one at that end at an acute angle in the image.
@@ -169,14 +169,15 @@ def corner_trims(camera: CameraModel, ends_cam_m: np.ndarray, trim_px: float, cl
     the corner of a narrow face on an exactly rendered cube). So the end is trimmed to
     ``clearance_px / tan theta``, at most a third of the edge, and never so much that less
     than ``keep_px`` of it is left (a small, far face still needs enough points for its
-    lines). Ends are shared when their 3-D points coincide.
+    lines). Ends are shared when their 3-D points coincide; ``ends_px`` (E, 2, 2) are their
+    projections.
     """
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
     out = np.full((E, 2), float(trim_px))
     if E < 2 or clearance_px <= 0:
         return out
-    px = camera.project(ends.reshape(-1, 3)).reshape(E, 2, 2)
+    px = np.asarray(ends_px, dtype=float).reshape(E, 2, 2)
     length = np.linalg.norm(px[:, 1] - px[:, 0], axis=1)
     pts = ends.reshape(-1, 3)  # end k of edge e is row 2e + k
     tol = 1e-9 * max(float(np.abs(pts).max()), 1.0)
@@ -224,14 +225,15 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     right = gs[:, lo + 1:hi + 2]
     is_max = (window >= left) & (window > right)
     strong = window >= 0.5 * window.max(axis=1, keepdims=True)
-    cand = is_max & strong & (window > 0)
+    peaks = is_max & (window > 0)
+    cand = peaks & strong
     dist = np.abs(np.arange(window.shape[1]) - inner)
     score = np.where(cand, dist[None, :], 10**6)
     j = np.argmin(score, axis=1)
     rows = np.arange(len(j))
     valid = cand[rows, j]
     if seg is not None and len(j):
-        j, valid = _edge_relative_choice(window, is_max, dist, j, valid, seg)
+        j, valid = _edge_relative_choice(window, peaks, strong, dist, j, valid, seg)
     jj = j + lo
     sign = np.where(sign_known, polarity, np.sign(g[rows, jj]))
     coarse = (jj - centre).astype(np.float32)
@@ -239,7 +241,7 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     return offset.astype(float), np.maximum(gs[rows, jj], 1e-3).astype(float), sign, valid
 
 
-def _edge_relative_choice(window, is_max, dist, j, valid, seg):
+def _edge_relative_choice(window, peaks, strong, dist, j, valid, seg):
     """Re-pick each profile's peak with "strong" judged against its own edge.
 
     Near a corner a weak edge's profiles also cross the strong edge of a neighbouring face
@@ -250,12 +252,13 @@ def _edge_relative_choice(window, is_max, dist, j, valid, seg):
     2.5 px at the corner. Here a peak is strong if it reaches half of the profile's maximum
     or half of the median peak of its edge's profiles, and the nearest strong peak to the
     prediction is taken, so the weak edge keeps its own peak wherever it has one.
+    ``peaks``: the profiles' positive local maxima; ``strong``: those reaching half of the
+    profile's maximum (the first choice ``j``, ``valid``).
     """
     rows = np.arange(len(j))
     peak = window[rows, j]
     floor = 0.5 * _median_by_segment(peak, seg, valid, int(seg.max()) + 1)[seg]
-    cand = is_max & (window > 0) & ((window >= 0.5 * window.max(axis=1, keepdims=True))
-                                    | (window >= floor[:, None]))
+    cand = peaks & (strong | (window >= floor[:, None]))
     score = np.where(cand, dist[None, :], 10**6)
     j2 = np.argmin(score, axis=1)
     valid2 = cand[rows, j2]
@@ -371,9 +374,8 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
     pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
-    trim = corner_trims(camera, ends, search.trim_px, search.corner_clearance_px,
-                        (search.min_points + 2) * search.spacing_px)
-    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, trim, search.max_samples)
+    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples,
+                                      search.corner_clearance_px, (search.min_points + 2) * search.spacing_px)
     out: list[EdgeLine | None] = [None] * E
     if seg.size == 0:
         return out
