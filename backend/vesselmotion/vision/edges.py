@@ -198,13 +198,11 @@ def corner_trims(ends_cam_m: np.ndarray, ends_px: np.ndarray, trim_px: float, cl
 
 
 def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius_px: float,
-                   polarity: np.ndarray, seg: np.ndarray | None = None):
+                   polarity: np.ndarray):
     """Sub-pixel gradient peak along each profile (coarse peak, then centroid).
 
     Returns (offset_px (M,), strength (M,), sign (M,), valid (M,)). ``polarity`` (M,) is
-    +1/-1 where the edge's sign is known, 0 where any sign is accepted. ``seg`` (M,), the
-    edge each profile belongs to: a peak counts as strong if it reaches half the profile's
-    maximum *or* half its edge's median peak (:func:`_edge_relative_choice`).
+    +1/-1 where the edge's sign is known, 0 where any sign is accepted.
     """
     r = int(np.ceil(radius_px)) + 2  # +1 for the gradient, +1 for the peak test
     k = np.arange(-r, r + 1, dtype=np.float32)
@@ -225,44 +223,17 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     right = gs[:, lo + 1:hi + 2]
     is_max = (window >= left) & (window > right)
     strong = window >= 0.5 * window.max(axis=1, keepdims=True)
-    peaks = is_max & (window > 0)
-    cand = peaks & strong
+    cand = is_max & strong & (window > 0)
     dist = np.abs(np.arange(window.shape[1]) - inner)
     score = np.where(cand, dist[None, :], 10**6)
     j = np.argmin(score, axis=1)
     rows = np.arange(len(j))
     valid = cand[rows, j]
-    if seg is not None and len(j):
-        j, valid = _edge_relative_choice(window, peaks, strong, dist, j, valid, seg)
     jj = j + lo
     sign = np.where(sign_known, polarity, np.sign(g[rows, jj]))
     coarse = (jj - centre).astype(np.float32)
     offset = _centroid_offsets(image, xy, normal, coarse, sign)
     return offset.astype(float), np.maximum(gs[rows, jj], 1e-3).astype(float), sign, valid
-
-
-def _edge_relative_choice(window, peaks, strong, dist, j, valid, seg):
-    """Re-pick each profile's peak with "strong" judged against its own edge.
-
-    Near a corner a weak edge's profiles also cross the strong edge of a neighbouring face
-    (e.g. a dark side face against the floor, 14 grey levels/px, beside the bright top
-    face's edge, 40): the weak edge's peak is then below half of the profile's maximum and
-    the neighbour's peak, the only "strong" one, was taken, 2-4 px off. Measured on an
-    exactly rendered cube the first 10 px of that edge were so taken and bent its line by
-    2.5 px at the corner. Here a peak is strong if it reaches half of the profile's maximum
-    or half of the median peak of its edge's profiles, and the nearest strong peak to the
-    prediction is taken, so the weak edge keeps its own peak wherever it has one.
-    ``peaks``: the profiles' positive local maxima; ``strong``: those reaching half of the
-    profile's maximum (the first choice ``j``, ``valid``).
-    """
-    rows = np.arange(len(j))
-    peak = window[rows, j]
-    floor = 0.5 * _median_by_segment(peak, seg, valid, int(seg.max()) + 1)[seg]
-    cand = peaks & (strong | (window >= floor[:, None]))
-    score = np.where(cand, dist[None, :], 10**6)
-    j2 = np.argmin(score, axis=1)
-    valid2 = cand[rows, j2]
-    return j2, valid2
 
 
 #: The edge point's position is the centroid of the gradient under a Gaussian window of this
@@ -379,7 +350,7 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     out: list[EdgeLine | None] = [None] * E
     if seg.size == 0:
         return out
-    offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg], seg)
+    offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg])
     und = camera.undistorted_pixels(xy + normal * offset[:, None])
     return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points)
 
@@ -390,9 +361,15 @@ STRENGTH_HI = 2.0
 
 def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: int):
     """Robust line per segment: drop points whose strength is unlike their edge's (below 0.3
-    or above 2 x its median: a peak more than twice as strong is another edge's, e.g. a
-    brighter face's met near a corner), fit, drop points beyond 3 robust sigmas (at least
-    0.25 px), refit."""
+    or above 2 x its median: a peak more than twice as strong is another edge's), fit, drop
+    points beyond 3 robust sigmas (at least 0.25 px), refit.
+
+    The upper bound matters near corners: a weak edge's profiles there also cross the edge
+    of a brighter neighbouring face, whose peak alone reaches half of the profile's maximum
+    and is taken, 2-4 px off (a dark side face against the floor, 14 grey levels/px, beside
+    the bright top face's edge, 40: on an exactly rendered cube this bent the side face's
+    line by 2.5 px at the corner, and the strength weights let those points dominate the fit).
+    """
     med = _median_by_segment(strength, seg, valid, n_seg)
     keep = valid & (strength >= 0.3 * med[seg]) & (strength <= STRENGTH_HI * med[seg])
     counts = np.bincount(seg, keep, n_seg)
