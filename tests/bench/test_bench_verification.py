@@ -29,6 +29,7 @@ from vesselmotion.bench.verification import (
 )
 from vesselmotion.cli import main
 from vesselmotion.formats.motions import read_motions
+from vesselmotion.motion.series import DOFS
 from vesselmotion.synth.presets import single_cube_scene
 from vesselmotion.vision.detect_cuboid import DetectConfig, LabellingConfig
 from vesselmotion.vision.pose import SolverConfig
@@ -199,3 +200,37 @@ def test_the_edge_refinement_measures_the_seeded_45_degree_pitch(tmp_path):
     (rep,) = run_verification(VerificationSetup(seed=3), tmp_path, edges, [StaticCase("pitch", 45.0, 0.18)])
     row = rep.cases[0]
     assert row.status == "seeded" and abs(row.error) < 0.2, (row.status, row.reason)
+
+
+def test_an_averaged_pose_reports_its_standard_error_and_a_row_its_noise():
+    """Hand values: frames 1, 2, 3 mm apart along camera x and 0.1/0.2/0.3 deg about camera z
+    have a standard deviation of 1 mm and 0.1 deg, so their means' standard errors are
+    1/sqrt(3) mm and 0.1/sqrt(3) deg; a row combines the case's and the reference's."""
+    from vesselmotion.bench.verification import ImageResult, mean_result
+    from vesselmotion.motion.rotations import matrix_from_rpy
+
+    def frames(x0_m, yaw0_deg):
+        out = []
+        for k in (1, 2, 3):
+            T = np.eye(4)
+            T[:3, :3] = matrix_from_rpy(np.radians([0.0, 0.0, yaw0_deg + 0.1 * k]))
+            T[:3, 3] = [x0_m + 0.001 * k, 0.0, 3.0]
+            out.append(ImageResult("ok", T, 7, 0.1))
+        return out
+
+    ref, moved = mean_result(frames(0.0, 0.0)), mean_result(frames(0.010, 0.0))
+    for mean in (ref, moved):
+        assert np.sort(mean.sem[:3])[-1] == pytest.approx(0.001 / np.sqrt(3), rel=1e-3)
+        assert np.sort(mean.sem[:3])[:2] == pytest.approx([0.0, 0.0], abs=1e-5)
+        assert np.sort(mean.sem[3:])[-1] == pytest.approx(0.1 / np.sqrt(3), rel=1e-3)
+    assert mean_result(frames(0.0, 0.0)[:1]).sem is None  # one image: no spread to measure
+    axis = int(np.argmax(ref.sem[:3]))
+    case = StaticCase(DOFS[axis], 0.010)
+    (row,) = case_results([case], [ref, moved])
+    assert row.noise == pytest.approx(np.sqrt(2) * 0.001 / np.sqrt(3), rel=1e-3)
+    text = format_report([SolverReport("sqpnp", ref, (row,))], SMALL)
+    line = next(s for s in text.splitlines() if s.startswith(case.dof))
+    assert f"±{np.sqrt(2) / np.sqrt(3):.3f}" in line
+    assert f"sensor noise of the means, 1 sigma: up to {np.sqrt(2) / np.sqrt(3):.3f} mm" in text
+    (single,) = case_results([case], [frames(0.0, 0.0)[0], frames(0.010, 0.0)[0]])
+    assert single.noise is None

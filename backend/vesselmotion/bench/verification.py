@@ -137,6 +137,9 @@ class VerificationSetup:
     ``frames_per_pose`` > 1 renders that many frames of each still pose (each with its own
     sensor noise, as a short video of the model held still) and measures the mean of their
     poses; 1 (the default) measures one image per pose, as the study did its photographs.
+    With several frames each row also reports the sensor noise left in its error (the
+    standard error of the means, from the frames' spread): an error well above it is a bias
+    of the measurement, which more frames would not remove.
     ``seed_refused``: an image the detector refuses (e.g. two faces that fit two labellings
     equally) is measured from an operator's seed instead, as the study's corners were
     picked, and its row says "seeded"; False leaves it a failed row.
@@ -196,7 +199,11 @@ def in_frame(scene: Scene, poses) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ImageResult:
-    """One image measured by one solver: ``status`` "ok" with a pose, or why not (``reason``)."""
+    """One image measured by one solver: ``status`` "ok" with a pose, or why not (``reason``).
+
+    ``sem`` (6,) m and deg, for a pose averaged over frames (:func:`mean_result`): the standard
+    error of that mean pose, as motions, from the frames' spread; None for a single image.
+    """
 
     status: str
     T_cam_from_vessel: np.ndarray | None = None
@@ -204,6 +211,7 @@ class ImageResult:
     rms_px: float = float("nan")
     reason: str = ""
     seeded: bool = False
+    sem: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if (self.status == "ok") != (self.T_cam_from_vessel is not None):
@@ -247,7 +255,9 @@ def measure_image(image: np.ndarray | None, camera: CameraModel, vessel,
 
 def mean_result(results: list[ImageResult]) -> ImageResult:
     """One still pose measured in several frames: the mean of their poses (translation mean,
-    chordal rotation mean). Refused unless more than half of the frames were measured."""
+    chordal rotation mean), with its standard error (``sem``: the frames' poses as motions
+    relative to the mean, their standard deviation over the square root of their number).
+    Refused unless more than half of the frames were measured."""
     ok = [r for r in results if r.status == "ok"]
     if len(results) == 1:
         return results[0]
@@ -257,13 +267,22 @@ def mean_result(results: list[ImageResult]) -> ImageResult:
     T = np.eye(4)
     T[:3, :3] = mean_rotation(np.array([r.T_cam_from_vessel[:3, :3] for r in ok]))
     T[:3, 3] = np.mean([r.T_cam_from_vessel[:3, 3] for r in ok], axis=0)
+    sem = None
+    if len(ok) >= 2:
+        spread = motions_from_poses(np.array([r.T_cam_from_vessel for r in ok]), T)
+        sem = spread.std(axis=0, ddof=1) / np.sqrt(len(ok))
     return ImageResult("ok", T, int(round(np.mean([r.n_points for r in ok]))), float(np.mean([r.rms_px for r in ok])),
-                       seeded=any(r.seeded for r in ok))
+                       seeded=any(r.seeded for r in ok), sem=sem)
 
 
 @dataclass(frozen=True)
 class CaseResult:
-    """One static test's outcome. ``measured`` (6,) in m and deg, None when the test failed."""
+    """One static test's outcome. ``measured`` (6,) in m and deg, None when the test failed.
+
+    ``noise`` (m or deg): the standard error of ``error`` that the frames' sensor noise leaves
+    in the averaged poses of this case and of the reference (combined); None when either is a
+    single image. An error much larger than it is a bias, which more frames would not remove.
+    """
 
     case: StaticCase
     status: str
@@ -272,6 +291,7 @@ class CaseResult:
     n_points: int = 0
     rms_px: float = float("nan")
     reason: str = ""
+    noise: float | None = None
 
     @property
     def error(self) -> float | None:
@@ -307,7 +327,10 @@ def case_results(cases, results: list[ImageResult], frames_in_view=None) -> list
             out.append(CaseResult(case, res.status, None, bool(seen), res.n_points, res.rms_px, res.reason))
         else:
             m = motions_from_poses(res.T_cam_from_vessel[None], ref.T_cam_from_vessel)[0]
-            out.append(CaseResult(case, "seeded" if res.seeded else "ok", m, bool(seen), res.n_points, res.rms_px))
+            noise = (None if res.sem is None or ref.sem is None
+                     else float(np.hypot(res.sem[case.axis], ref.sem[case.axis])))
+            out.append(CaseResult(case, "seeded" if res.seeded else "ok", m, bool(seen), res.n_points, res.rms_px,
+                                  noise=noise))
     return out
 
 
@@ -410,11 +433,13 @@ def _row(r: CaseResult) -> str:
     study = "–" if c.study_percent is None else f"{c.study_percent:.2f}"
     status = r.status if r.in_frame else f"{r.status} (cube leaves the frame)"
     if r.measured is None:
-        return f"{c.dof:<6}{true:>10}  {'FAILED':>13}  {'-':>13}{'-':>9}{study:>8}  {'-':>21}{'-':>5}{'-':>8}  {status}"
+        return (f"{c.dof:<6}{true:>10}  {'FAILED':>13}  {'-':>13}{'-':>8}{'-':>9}{study:>8}  {'-':>21}{'-':>5}{'-':>8}"
+                f"  {status}")
     xt_m, xt_deg = r.crosstalk()
     meas = _fmt(float(r.measured[c.axis]), rot)
     xt = f"{xt_m * 1000:.3f} mm {xt_deg:.3f} deg"
-    return (f"{c.dof:<6}{true:>10}  {meas:>13}  {_fmt(r.error, rot):>13}{r.error_percent:>9.3f}{study:>8}  "
+    noise = "-" if r.noise is None else f"±{r.noise if rot else r.noise * 1000:.3f}"
+    return (f"{c.dof:<6}{true:>10}  {meas:>13}  {_fmt(r.error, rot):>13}{noise:>8}{r.error_percent:>9.3f}{study:>8}  "
             f"{xt:>21}{r.n_points:>5}{r.rms_px:>8.3f}  {status}")
 
 
@@ -424,10 +449,11 @@ def _targets(report: SolverReport) -> list[str]:
     big = [r for r in report.cases if not r.case.is_rotation and abs(r.case.true_value) >= 0.150 - 1e-12]
     rot = [r for r in report.cases if r.case.is_rotation]
     lines = []
-    for name, rows, worst, limit, unit in (
-        ("|error| at 10 mm", at10, lambda r: abs(r.error) * 1000, TARGET_MM_AT_10MM, "mm"),
-        ("error from 150 mm up", big, lambda r: r.error_percent, TARGET_PERCENT_FROM_150MM, "%"),
-        ("|error| of rotations", rot, lambda r: abs(r.error), TARGET_DEG, "deg"),
+    for name, rows, worst, limit, unit, scale in (
+        ("|error| at 10 mm", at10, lambda r: abs(r.error) * 1000, TARGET_MM_AT_10MM, "mm", lambda r: 1000.0),
+        ("error from 150 mm up", big, lambda r: r.error_percent, TARGET_PERCENT_FROM_150MM, "%",
+         lambda r: 100.0 / abs(r.case.true_value)),
+        ("|error| of rotations", rot, lambda r: abs(r.error), TARGET_DEG, "deg", lambda r: 1.0),
     ):
         if not rows:
             continue
@@ -435,14 +461,16 @@ def _targets(report: SolverReport) -> list[str]:
         failed = len(rows) - len(ok)
         verdict = "met" if ok and not failed and max(ok) <= limit else "NOT met"
         got = f"worst {max(ok):.3f} {unit}" if ok else "no measurement"
+        noise = [r.noise * scale(r) for r in rows if r.measured is not None and r.noise is not None]
+        spread = f" (sensor noise of the means, 1 sigma: up to {max(noise):.3f} {unit})" if noise else ""
         lines.append(f"  target {name} <= {limit:g} {unit}: {got} over {len(ok)} rows"
-                     f"{f', {failed} failed' if failed else ''} -> {verdict}")
+                     f"{f', {failed} failed' if failed else ''} -> {verdict}{spread}")
     return lines
 
 
 def format_report(reports: list[SolverReport], setup: VerificationSetup) -> str:
     """The tables (one per solver): measured value, error, % error beside the study's, cross-talk."""
-    head = (f"{'dof':<6}{'true':>10}  {'measured':>13}  {'error':>13}{'error %':>9}{'study %':>8}  "
+    head = (f"{'dof':<6}{'true':>10}  {'measured':>13}  {'error':>13}{'noise':>8}{'error %':>9}{'study %':>8}  "
             f"{'cross-talk (others)':>21}{'pts':>5}{'rms px':>8}  status")
     lines = [f"bench verification (the study's static tests): {setup.describe()}",
              f"each image measured on its own: unaided detection (viewing side {setup.viewing_side!r}) -> "
