@@ -206,7 +206,7 @@ def test_an_averaged_pose_reports_its_standard_error_and_a_row_its_noise():
     """Hand values: frames 1, 2, 3 mm apart along camera x and 0.1/0.2/0.3 deg about camera z
     have a standard deviation of 1 mm and 0.1 deg, so their means' standard errors are
     1/sqrt(3) mm and 0.1/sqrt(3) deg; a row combines the case's and the reference's."""
-    from vesselmotion.bench.verification import ImageResult, mean_result
+    from vesselmotion.bench.verification import mean_result
     from vesselmotion.motion.rotations import matrix_from_rpy
 
     def frames(x0_m, yaw0_deg):

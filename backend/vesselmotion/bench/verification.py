@@ -449,19 +449,21 @@ def _targets(report: SolverReport) -> list[str]:
     big = [r for r in report.cases if not r.case.is_rotation and abs(r.case.true_value) >= 0.150 - 1e-12]
     rot = [r for r in report.cases if r.case.is_rotation]
     lines = []
-    for name, rows, worst, limit, unit, scale in (
-        ("|error| at 10 mm", at10, lambda r: abs(r.error) * 1000, TARGET_MM_AT_10MM, "mm", lambda r: 1000.0),
-        ("error from 150 mm up", big, lambda r: r.error_percent, TARGET_PERCENT_FROM_150MM, "%",
-         lambda r: 100.0 / abs(r.case.true_value)),
-        ("|error| of rotations", rot, lambda r: abs(r.error), TARGET_DEG, "deg", lambda r: 1.0),
+    # in_unit(v, r): a magnitude v (m or deg) of row r in the target's unit; used for the
+    # error and for its noise alike.
+    for name, rows, in_unit, limit, unit in (
+        ("|error| at 10 mm", at10, lambda v, r: v * 1000, TARGET_MM_AT_10MM, "mm"),
+        ("error from 150 mm up", big, lambda v, r: 100.0 * v / abs(r.case.true_value), TARGET_PERCENT_FROM_150MM, "%"),
+        ("|error| of rotations", rot, lambda v, r: v, TARGET_DEG, "deg"),
     ):
         if not rows:
             continue
-        ok = [worst(r) for r in rows if r.measured is not None]
+        measured = [r for r in rows if r.measured is not None]
+        ok = [in_unit(abs(r.error), r) for r in measured]
         failed = len(rows) - len(ok)
         verdict = "met" if ok and not failed and max(ok) <= limit else "NOT met"
         got = f"worst {max(ok):.3f} {unit}" if ok else "no measurement"
-        noise = [r.noise * scale(r) for r in rows if r.measured is not None and r.noise is not None]
+        noise = [in_unit(r.noise, r) for r in measured if r.noise is not None]
         spread = f" (sensor noise of the means, 1 sigma: up to {max(noise):.3f} {unit})" if noise else ""
         lines.append(f"  target {name} <= {limit:g} {unit}: {got} over {len(ok)} rows"
                      f"{f', {failed} failed' if failed else ''} -> {verdict}{spread}")
