@@ -202,6 +202,19 @@ def test_the_edge_refinement_measures_the_seeded_45_degree_pitch(tmp_path):
     assert row.status == "seeded" and abs(row.error) < 0.2, (row.status, row.reason)
 
 
+def test_a_cube_raised_to_the_cameras_height_is_a_gap_not_a_wrong_pose(tmp_path):
+    """Heaved 1.5 m at the bench's set-up, the cube's top face turns to the camera by cos
+    0.07: a 2.5-4 px sliver along the sides' top edges, not measured. Measuring those edges
+    as if nothing were beside them put corners 0.3-0.7 px off and every solver reported
+    "ok" with 6.5-10.6 mm of cross-talk (over the 5 mm a wrong frame may not have). Kept
+    clear of the sliver, too few corners remain: a marked gap that says why."""
+    (case,) = [c for c in static_cases() if c.dof == "heave" and c.true_value == 1.5]
+    for rep in run_verification(VerificationSetup(), tmp_path, SOLVERS, [case]):
+        row = rep.cases[0]
+        assert rep.reference.status == "ok"
+        assert row.status == "lost" and "points measured, a pose needs" in row.reason, (rep.label, row.status)
+
+
 def test_an_averaged_pose_reports_its_standard_error_and_a_row_its_noise():
     """Hand values: frames 1, 2, 3 mm apart along camera x and 0.1/0.2/0.3 deg about camera z
     have a standard deviation of 1 mm and 0.1 deg, so their means' standard errors are

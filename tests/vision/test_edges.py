@@ -106,6 +106,32 @@ def test_polarity_rejects_the_wrong_edge():
     assert pos["down"] != pytest.approx(pos["up"], abs=1.0)
 
 
+def test_points_beside_a_crowding_sliver_are_skipped():
+    # A face (200 on 50) whose top edge has, along its left half, a 3.5 px sliver of
+    # another face (140) beyond it: a face seen nearly edge-on, in the image but not
+    # measured. Its far edge lies inside the top edge's centroid window there.
+    cam = _camera([0, 0, 0, 0, 0])
+    face = np.array([[-0.1, -0.05], [0.1, -0.05], [0.1, 0.1], [-0.1, 0.1]])
+    y0 = -0.05 - 3.5 / 400.0
+    strip = np.array([[-0.1, y0], [0.0, y0], [0.0, -0.05], [-0.1, -0.05]])
+    img = _render_polygon(cam, face, fg=200.0, bg=50.0) + _render_polygon(cam, strip, fg=90.0, bg=0.0)
+    img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 0.7)
+    top = np.array([_segment_cam(face[0], face[1])])
+    crowding = np.array([_segment_cam(strip[0], strip[1]), _segment_cam(strip[1], strip[2])])
+    K = cam.camera_matrix
+    ends_px = face[:2] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+
+    def end_errors(ln):
+        return np.abs(ends_px @ ln.normal - ln.offset)
+
+    pulled = measure_edges(img, cam, top, EdgeSearch(radius_px=4.0), None)[0]
+    clear = measure_edges(img, cam, top, EdgeSearch(radius_px=4.0), None, crowding)[0]
+    assert end_errors(pulled).max() > 0.3
+    assert end_errors(clear).max() < 0.02
+    # Only the right half, 5 px and more from the sliver, was used.
+    assert clear.n_points < 0.6 * pulled.n_points
+
+
 def test_empty_and_degenerate_inputs():
     cam = _camera([0, 0, 0, 0, 0])
     img = np.zeros((120, 160), np.float32)

@@ -4,8 +4,11 @@ Works for cuboids (their 6 faces) and for ``points`` targets whose faces are kno
 mesh (a convex superstructure block). A target stands on the deck, so a face whose outward
 normal points straight down (a cuboid's bottom "-z", a block's floor) is never visible. A
 face is visible when its outward normal points towards the camera by more than ``min_cos``
-(faces seen edge-on give no usable corners: their edges crowd together). Occlusion by other
-objects is not modelled; the targets are assumed convex.
+(faces seen edge-on give no usable corners: their edges crowd together). A face turned
+towards the camera by less than that is still in the image, as a sliver a few pixels wide
+along the visible faces' edges: its edges are returned as ``crowding``, for the edge
+measurement to keep clear of. Occlusion by other objects is not modelled; the targets are
+assumed convex.
 """
 
 from __future__ import annotations
@@ -33,12 +36,17 @@ class CuboidView:
         Visible corners.
     corner_edges : dict of str -> tuple of int
         For each visible corner, the indices into ``edges`` of its visible edges.
+    crowding : tuple of (str, str)
+        Edges of the faces seen nearly edge-on (turned towards the camera, but by no more
+        than ``min_cos``) that are not among ``edges``: image edges a few pixels from the
+        visible ones, which a measurement of those must not take for them.
     """
 
     faces: tuple[str, ...]
     edges: tuple[tuple[str, str], ...]
     corners: tuple[str, ...]
     corner_edges: dict[str, tuple[int, ...]]
+    crowding: tuple[tuple[str, str], ...] = ()
 
 
 def surface_faces(target: Target) -> tuple[tuple[str, ...], ...]:
@@ -91,7 +99,7 @@ def target_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: f
         # Declared edges without a surface: seen whenever both ends are in front of the camera.
         front = [(a, b) for a, b in target.line_edges if (R @ P[a] + t)[2] > 0 and (R @ P[b] + t)[2] > 0]
         return _view((), front)
-    visible = []
+    visible, slivers = [], []
     for i, f in enumerate(faces):
         Q = np.array([P[c] for c in f]) @ R.T + t
         u, v = Q[1] - Q[0], Q[2] - Q[1]
@@ -100,26 +108,36 @@ def target_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: f
         cos = -float(n @ centre) / float(np.sqrt((n @ n) * (centre @ centre)))
         if cos > min_cos:
             visible.append(i)
-    edge_set: list[tuple[str, str]] = []
+        elif cos > 0:
+            slivers.append(i)
+    edge_set = _face_edges(faces, visible)
+    if target.line_edges:
+        declared = {frozenset(e) for e in target.line_edges}
+        edge_set = [e for e in edge_set if frozenset(e) in declared]
+    measured = set(edge_set)
+    crowding = [e for e in _face_edges(faces, slivers) if e not in measured]
+    names = _CUBOID_FACE_NAMES if target.kind == "cuboid" else tuple(f"face{i}" for i in range(len(faces)))
+    return _view(tuple(names[i] for i in visible), edge_set, tuple(crowding))
+
+
+def _face_edges(faces, chosen) -> list[tuple[str, str]]:
+    """The edges (sorted name pairs, each once, in face order) of the faces ``chosen``."""
+    out: list[tuple[str, str]] = []
     seen: set[frozenset] = set()
-    for i in visible:
+    for i in chosen:
         f = faces[i]
         for a, b in zip(f, f[1:] + f[:1]):
             key = frozenset((a, b))
             if key not in seen:
                 seen.add(key)
-                edge_set.append((a, b) if a < b else (b, a))
-    if target.line_edges:
-        declared = {frozenset(e) for e in target.line_edges}
-        edge_set = [e for e in edge_set if frozenset(e) in declared]
-    names = _CUBOID_FACE_NAMES if target.kind == "cuboid" else tuple(f"face{i}" for i in range(len(faces)))
-    return _view(tuple(names[i] for i in visible), edge_set)
+                out.append((a, b) if a < b else (b, a))
+    return out
 
 
-def _view(face_names: tuple[str, ...], edge_set) -> CuboidView:
+def _view(face_names: tuple[str, ...], edge_set, crowding: tuple = ()) -> CuboidView:
     corners = sorted({c for e in edge_set for c in e})
     corner_edges = {c: tuple(i for i, e in enumerate(edge_set) if c in e) for c in corners}
-    return CuboidView(face_names, tuple(edge_set), tuple(corners), corner_edges)
+    return CuboidView(face_names, tuple(edge_set), tuple(corners), corner_edges, crowding)
 
 
 _CUBOID_FACE_NAMES = tuple(name for name in CUBOID_FACES if name != "-z")

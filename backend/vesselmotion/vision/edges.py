@@ -60,6 +60,13 @@ class EdgeSearch:
         Where two measured edges meet at an acute angle theta, the end is trimmed to
         ``corner_clearance_px / tan(theta)`` (:func:`corner_trims`); 0 turns this off. 3 px
         was best of 2, 3 and 4 on the benchmark clip and on the static tests.
+    crowding_clearance_px : float
+        Samples closer than this (raw pixels) to an image edge the model does not measure
+        (the ``crowding`` edges of a face seen nearly edge-on,
+        :class:`~vesselmotion.vision.cuboid.CuboidView`) are skipped: that edge's blurred
+        step would lie inside the sample's centroid window (+-3 px) and pull it over. On a
+        cube raised to the camera's height, its top face a 3-4 px sliver, the edges beside
+        the sliver were 0.3-0.7 px off and a corner 0.7 px.
     """
 
     radius_px: float = 4.0
@@ -68,6 +75,7 @@ class EdgeSearch:
     min_points: int = 6
     max_samples: int = 120
     corner_clearance_px: float = 3.0
+    crowding_clearance_px: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -325,7 +333,7 @@ def _fit_lines(pts: np.ndarray, w: np.ndarray, seg: np.ndarray, n_seg: int):
 
 
 def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray,
-                  search: EdgeSearch, polarity=None) -> list[EdgeLine | None]:
+                  search: EdgeSearch, polarity=None, crowding_cam_m=None) -> list[EdgeLine | None]:
     """Measure straight model edges in a raw greyscale image.
 
     Parameters
@@ -336,6 +344,9 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     search : EdgeSearch
     polarity : array-like (E,) or None
         Expected gradient sign per edge (+1/-1), 0 or None where unknown.
+    crowding_cam_m : ndarray (C, 2, 3), optional
+        Image edges that are not measured but lie close to measured ones (camera axes,
+        metres); no edge point is taken within ``search.crowding_clearance_px`` of them.
 
     Returns
     -------
@@ -347,12 +358,26 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
     xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples,
                                       search.corner_clearance_px, (search.min_points + 2) * search.spacing_px)
+    if crowding_cam_m is not None and len(crowding_cam_m) and seg.size:
+        clear = _clear_of(camera, xy, crowding_cam_m, search.crowding_clearance_px)
+        xy, normal, seg = xy[clear], normal[clear], seg[clear]
     out: list[EdgeLine | None] = [None] * E
     if seg.size == 0:
         return out
     offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg])
     und = camera.undistorted_pixels(xy + normal * offset[:, None])
     return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points)
+
+
+def _clear_of(camera: CameraModel, xy: np.ndarray, segments_cam_m, clearance_px: float) -> np.ndarray:
+    """(M,) bool: the points ``xy`` (raw px) lie at least ``clearance_px`` from every segment
+    (camera axes, metres; projected end to end, a straight chord in the raw image)."""
+    ends = camera.project(np.asarray(segments_cam_m, dtype=float).reshape(-1, 3)).reshape(-1, 2, 2)
+    a, d = ends[:, 0], ends[:, 1] - ends[:, 0]
+    rel = xy[:, None, :] - a[None]
+    t = np.clip((rel * d[None]).sum(2) / np.maximum((d * d).sum(1), 1e-12)[None], 0.0, 1.0)
+    dist = np.linalg.norm(rel - t[..., None] * d[None], axis=2)
+    return dist.min(axis=1) >= clearance_px
 
 
 #: A point whose gradient peak is more than this many times its edge's median is another edge's.

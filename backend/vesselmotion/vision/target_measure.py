@@ -73,13 +73,14 @@ class CuboidMeasurer:
 
     def plan(self, T_cam_from_vessel):
         """The visible edges under a pose: (view, edge end points in camera axes (E, 2, 3),
-        expected polarity (E,))."""
+        expected polarity (E,), end points of the edges crowding them (C, 2, 3))."""
         R, t = _pose_parts(T_cam_from_vessel)
         view = target_view(self.target, R, t, faces=self._faces)
         P = self.target.points_m
         ends = np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in view.edges]).reshape(-1, 2, 3)
         pol = np.array([self._polarity.get(e, 0.0) for e in view.edges])
-        return view, ends, pol
+        crowd = np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in view.crowding]).reshape(-1, 2, 3)
+        return view, ends, pol, crowd
 
     def corners(self, view, lines) -> list[PointObs]:
         """Corners from the measured lines of :meth:`plan`'s edges (learns polarities)."""
@@ -127,12 +128,13 @@ def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_c
     if ends.shape[0] == 0:
         return [], []
     pol = np.concatenate([p[2] for p in plans])
+    crowd = np.concatenate([p[3] for p in plans])
     search = EdgeSearch(radius_px=radius_px)
-    lines = measure_edges(image, measurers[0].camera, ends, search, pol)
+    lines = measure_edges(image, measurers[0].camera, ends, search, pol, crowd)
     out: list[PointObs] = []
     edges: list[EdgeObs] = []
     i = 0
-    for m, (view, e, _) in zip(measurers, plans):
+    for m, (view, e, _, _) in zip(measurers, plans):
         mine = lines[i:i + len(e)]
         out.extend(m.corners(view, mine))
         P = m.target.points_m

@@ -182,7 +182,9 @@ class VesselTracker:
         for radius in (self.config.acquire_radius_px, self.config.search_radius_px, 2.0):
             result = self._measure_and_solve(image, T, radius)
             if result.T_cam_from_vessel is None:
-                raise TrackingError(f"could not find the seeded targets in the seed frame ({result.status})")
+                raise TrackingError(f"could not find the seeded targets in the seed frame ({result.status}: "
+                                    f"{result.n_points} points measured, a pose needs "
+                                    f"{max(self.config.min_points, 4)})")
             T = result.T_cam_from_vessel
         for k in self._klt:
             k.set_template(image, T, seed_targets.get(k.target.name, {}))
