@@ -177,3 +177,61 @@ def test_bodies_must_be_convex_with_outward_faces():
         Body("inside-out", good.vertices_m, inward, (0.5, 0.5, 0.5))
     with pytest.raises(ValueError, match="convex"):
         prism_body("dent", [(0, 0), (1, 0), (0.3, 0.3), (0, 1)], 2, (0.0, 1.0), ((0.5, 0.5, 0.5),) * 3)
+
+
+def _physical_profile(scene, T_ev, a, b, face_val, floor_val, sigma_px, image):
+    """Worst |rendered - physical| (DN) over 9-pixel windows across the middle of edge a-b.
+
+    The physical value of a pixel, computed here from scratch: the straight edge (the
+    distorted projection's tangent at that column) blurred by a Gaussian of ``sigma_px``,
+    then integrated over the pixel's square (32 x 32 sub-samples).
+    """
+    from math import erf, sqrt
+
+    pts = scene.vessel.targets[0].points_m
+    s = np.linspace(0.35, 0.65, 7)[:, None]
+    curve = _project(scene, T_ev, pts[a] + s * (pts[b] - pts[a]))
+    top_centre = _project(scene, T_ev, [pts[c] for c in CUBOID_FACES["+z"][1]]).mean(axis=0)
+    sub = (np.arange(32) + 0.5) / 32 - 0.5
+    Phi = np.vectorize(lambda z: 0.5 * (1 + erf(z / sqrt(2))))
+    worst = 0.0
+    for k in range(1, len(curve) - 1):
+        p0, tangent = curve[k], curve[k + 1] - curve[k - 1]
+        normal = np.array([-tangent[1], tangent[0]]) / np.linalg.norm(tangent)
+        if normal @ (top_centre - p0) < 0:
+            normal = -normal  # towards the face
+        col, row = int(round(p0[0])), int(round(p0[1]))
+        for r in range(row - 4, row + 5):
+            for c in (col,):
+                X, Y = np.meshgrid(c + sub, r + sub)
+                d = (X - p0[0]) * normal[0] + (Y - p0[1]) * normal[1]
+                frac = float(Phi(d / sigma_px).mean())
+                want = floor_val + (face_val - floor_val) * frac
+                worst = max(worst, abs(float(image[r, c, 1]) - want))
+    return worst
+
+
+def test_supersampling_renders_the_optics_blur_before_the_pixels_integrate():
+    """A camera blurs, then integrates over each pixel. With supersample S the renderer
+    does the same; with 1 it blurs the integrated pixels, which at the edges of the cube is
+    off by several DN against the physical value. Without blur both are the exact coverage."""
+    scene = single_cube_scene((640, 360), distance_m=1.0)
+    floor = Surface(level_m=-0.04, base_rgb=(20.0, 20.0, 20.0), texture_amplitude=0.0, sky_rgb=None, glint_count=0)
+    scene = dataclasses.replace(scene, surface=floor)
+    T = T_earth_from_vessel(OFF_CENTRE_POSE)[0]
+
+    def frame(S, blur):
+        r = FrameRenderer(scene, dataclasses.replace(CLEAN, supersample=S, blur_sigma_px=blur))
+        return r.finish(r.render(T, 0.0), 0)
+
+    assert np.array_equal(frame(1, 0.0), frame(3, 0.0))
+    sharp = frame(1, 0.0)
+    pts = scene.vessel.targets[0].points_m
+    top_centre = _project(scene, T, [pts[c] for c in CUBOID_FACES["+z"][1]]).mean(axis=0)
+    face_val, floor_val = float(sharp[int(round(top_centre[1])), int(round(top_centre[0])), 1]), float(sharp[3, 3, 1])
+    (a, b), _ = _silhouette_edges_of_top(scene, T)
+    worst = {S: _physical_profile(scene, T, a, b, face_val, floor_val, 0.7, frame(S, 0.7)) for S in (1, 4)}
+    assert worst[4] < 0.8  # 8-bit rounding (0.5 DN) and the 1/S sub-pixel box
+    assert worst[1] > 2.0
+    with pytest.raises(ValueError, match="supersample"):
+        RenderOptions(supersample=0)

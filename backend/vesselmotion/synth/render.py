@@ -8,6 +8,15 @@ properly curved. Bodies are painted far to near (painter's order, lowest layer f
 each with exact area coverage (:mod:`.raster`). Then optics and sensor: Gaussian blur,
 Gaussian read noise plus shot noise, 8-bit quantisation.
 
+The order of blur and pixel integration matters at the hundredth of a pixel. A camera's
+optics blur the scene *before* its pixels integrate it; by default the blur is applied to
+the exactly integrated pixels instead, which samples the blurred edge too coarsely and
+moves a sub-pixel edge measurement by up to +-0.02 px with the edge's position in its pixel
+(1-D, sigma 0.7 px). ``RenderOptions.supersample`` = S > 1 renders the bodies' neighbourhood
+at S x S sub-pixels, blurs there with S times the sigma and averages each S x S block into
+its pixel: optics, then integration (+-0.003 px at S = 2). The background is the same in
+both (it is drawn per pixel; it is sampled to sub-pixels as constant over each pixel).
+
 Pixel values are linear in scene radiance (a machine-vision camera without gamma), so a
 pixel half covered by an edge is exactly halfway between the two sides.
 """
@@ -56,6 +65,11 @@ class RenderOptions:
         "medium"'s (measured 1.4-1.5 DN, mostly sensor noise the encoder removed).
     max_segment_px : float
         Longest projected piece of a polygon edge (curvature from lens distortion).
+    supersample : int
+        1: the blur is applied to the integrated pixels. S = 2..8: the bodies and the
+        pixels around them are rendered at S x S sub-pixels, blurred there and then
+        integrated, as a camera's optics and pixels do (module docstring); each frame's
+        region around the bodies costs S^2 times as much.
     """
 
     seed: int = 1
@@ -67,6 +81,7 @@ class RenderOptions:
     crf: int = 18
     preset: str = "veryfast"
     max_segment_px: float = 1.0
+    supersample: int = 1
 
     def __post_init__(self) -> None:
         if not (self.contrast > 0):
@@ -79,6 +94,8 @@ class RenderOptions:
             raise ValueError(f"preset must be one of {_X264_PRESETS}, got {self.preset!r}")
         if not (0 < self.max_segment_px <= 4):
             raise ValueError(f"max_segment_px must be in (0, 4], got {self.max_segment_px}")
+        if isinstance(self.supersample, bool) or self.supersample not in range(1, 9):
+            raise ValueError(f"supersample must be an integer 1..8, got {self.supersample!r}")
 
 
 def densify_and_project(poly_cam_m: np.ndarray, camera, max_segment_px: float) -> np.ndarray:
@@ -97,6 +114,13 @@ def densify_and_project(poly_cam_m: np.ndarray, camera, max_segment_px: float) -
     a = poly_cam_m[start]
     b = np.roll(poly_cam_m, -1, axis=0)[start]
     return camera.project(a + frac[:, None] * (b - a))
+
+
+#: Native pixels around the bodies rendered at sub-pixels (``supersample`` > 1), and the
+#: part of them kept after the blur: the sub-pixel blur's own border and the seam where the
+#: background's two blurs meet stay this far (16 px) from any body's edge.
+_SS_MARGIN_PX = 24
+_SS_KEEP_PX = 16
 
 
 def _clip_above(poly: np.ndarray, z_level: float) -> np.ndarray:
@@ -131,6 +155,8 @@ class FrameRenderer:
         self._t_ce = scene.T_cam_from_earth[:3, 3]
         self._eye_earth = -self._R_ce.T @ self._t_ce
         self._scratch: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # The last render's bodies at sub-pixels: (x0, y0, patch), for finish (supersample > 1).
+        self._fine: tuple[int, int, np.ndarray] | None = None
 
     def render(self, T_earth_from_vessel: np.ndarray, t_s: float, out: np.ndarray | None = None) -> np.ndarray:
         """The ideal image (H, W, 3) float32, RGB, linear DN, before optics and sensor.
@@ -157,9 +183,32 @@ class FrameRenderer:
             rings, colours, depth = self._front_faces(body, R_ev, t_ev)
             if rings:
                 painted.append((body.layer, -depth, rings, colours))
-        for _, _, rings, colours in sorted(painted, key=lambda p: (p[0], p[1])):
+        order = sorted(painted, key=lambda p: (p[0], p[1]))
+        self._fine = self._fine_patch(img, order) if self.options.supersample > 1 else None
+        for _, _, rings, colours in order:
             paint_polygons(img, rings, colours)
         return img
+
+    def _fine_patch(self, img: np.ndarray, order) -> tuple[int, int, np.ndarray] | None:
+        """The bodies' neighbourhood at S x S sub-pixels: the unpainted image there, each
+        pixel's value on all its sub-pixels, with the bodies painted at sub-pixel coverage."""
+        if not order:
+            return None
+        h, w = img.shape[:2]
+        pts = np.concatenate([r for _, _, rings, _ in order for r in rings])
+        x0, y0 = np.floor(pts.min(axis=0)).astype(int) - _SS_MARGIN_PX
+        x1, y1 = np.ceil(pts.max(axis=0)).astype(int) + _SS_MARGIN_PX + 1
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        S = self.options.supersample
+        patch = np.repeat(np.repeat(img[y0:y1, x0:x1], S, axis=0), S, axis=1)
+        # Pixel (x, y) is the square [x - 0.5, x + 0.5]; its sub-pixel i (of S) is centred
+        # at x - 0.5 + (i + 0.5) / S, so a pixel coordinate x is S (x - x0 + 0.5) - 0.5 there.
+        origin = np.array([x0, y0], dtype=float)
+        for _, _, rings, colours in order:
+            paint_polygons(patch, [S * (r - origin + 0.5) - 0.5 for r in rings], colours)
+        return int(x0), int(y0), patch
 
     def _front_faces(self, body: Body, R_ev: np.ndarray, t_ev: np.ndarray) -> tuple[list, np.ndarray, float]:
         """Image rings, colours (n, 3) and centroid distance (m) of a body's visible faces."""
@@ -202,6 +251,9 @@ class FrameRenderer:
             cv2.GaussianBlur(img, (0, 0), opt.blur_sigma_px, dst=blurred, borderType=cv2.BORDER_REFLECT)
         else:
             np.copyto(blurred, img)
+        if self._fine is not None:
+            self._optics_then_pixels(blurred, *self._fine)
+            self._fine = None
         if opt.noise_sigma_dn > 0 or opt.shot_noise_gain > 0:
             # Variance read^2 + gain * signal per value (Gaussian read noise + shot noise).
             cv2.max(blurred, 0.0, dst=std)
@@ -218,6 +270,26 @@ class FrameRenderer:
         # convertScaleAbs would otherwise mirror.
         cv2.max(blurred, 0.0, dst=blurred)
         return cv2.convertScaleAbs(blurred)
+
+    def _optics_then_pixels(self, blurred: np.ndarray, x0: int, y0: int, patch: np.ndarray) -> None:
+        """Blur the sub-pixel patch, integrate it into pixels and put its inner part into
+        ``blurred`` (the whole frame, blurred per pixel), in place."""
+        opt, S = self.options, self.options.supersample
+        if opt.contrast != 1.0:
+            cv2.addWeighted(patch, opt.contrast, patch, 0.0, 128.0 * (1.0 - opt.contrast), dst=patch)
+        if opt.blur_sigma_px > 0:
+            patch = cv2.GaussianBlur(patch, (0, 0), S * opt.blur_sigma_px, borderType=cv2.BORDER_REFLECT)
+        ph, pw = patch.shape[0] // S, patch.shape[1] // S
+        pixels = patch.reshape(ph, S, pw, S, -1).mean(axis=(1, 3), dtype=np.float64).astype(blurred.dtype)
+        h, w = blurred.shape[:2]
+        # Keep the inner part: the patch's outer pixels saw the blur's reflected border.
+        # Where the patch reaches the frame's border, the frame's blur reflects there too.
+        a = (_SS_MARGIN_PX - _SS_KEEP_PX) if y0 > 0 else 0
+        b = (_SS_MARGIN_PX - _SS_KEEP_PX) if x0 > 0 else 0
+        c = ph - ((_SS_MARGIN_PX - _SS_KEEP_PX) if y0 + ph < h else 0)
+        d = pw - ((_SS_MARGIN_PX - _SS_KEEP_PX) if x0 + pw < w else 0)
+        if c > a and d > b:
+            blurred[y0 + a:y0 + c, x0 + b:x0 + d] = pixels[a:c, b:d]
 
     def truth(self, T_earth_from_vessel: np.ndarray) -> TruthPoints:
         """True pixel positions and visibility of every target point for a vessel pose."""
