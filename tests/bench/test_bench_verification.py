@@ -215,6 +215,17 @@ def test_a_cube_raised_to_the_cameras_height_is_a_gap_not_a_wrong_pose(tmp_path)
         assert row.status == "lost" and "points measured, a pose needs" in row.reason, (rep.label, row.status)
 
 
+def test_the_stills_blur_before_pixel_integration_unless_asked_not_to(tmp_path):
+    assert VerificationSetup().supersample == 2
+    assert "2x2 sub-pixels" in VerificationSetup().describe()
+    assert "blur applied to the integrated pixels" in VerificationSetup(supersample=1).describe()
+    for bad in (0, 9, True):
+        with pytest.raises(ValueError, match="supersample"):
+            VerificationSetup(supersample=bad)
+    result = CliRunner().invoke(main, ["bench", "verification", "--supersample", "0", "--workdir", str(tmp_path)])
+    assert result.exit_code == 2 and "--supersample" in result.output
+
+
 def test_an_averaged_pose_reports_its_standard_error_and_a_row_its_noise():
     """Hand values: frames 1, 2, 3 mm apart along camera x and 0.1/0.2/0.3 deg about camera z
     have a standard deviation of 1 mm and 0.1 deg, so their means' standard errors are

@@ -140,6 +140,11 @@ class VerificationSetup:
     With several frames each row also reports the sensor noise left in its error (the
     standard error of the means, from the frames' spread): an error well above it is a bias
     of the measurement, which more frames would not remove.
+    ``supersample`` (the renderer's :class:`~vesselmotion.synth.render.RenderOptions`):
+    2, the default, blurs the cube's neighbourhood at 2 x 2 sub-pixels before integrating it
+    into pixels, as a camera's optics and pixels do; 1 blurs the integrated pixels (the
+    benchmark clips' renderer), which biases an edge by up to +-0.02 px with its sub-pixel
+    phase: at the 0.004 px that 0.2 mm of a 10 mm move is here, the renderer's own error.
     ``seed_refused``: an image the detector refuses (e.g. two faces that fit two labellings
     equally) is measured from an operator's seed instead, as the study's corners were
     picked, and its row says "seeded"; False leaves it a failed row.
@@ -158,10 +163,13 @@ class VerificationSetup:
     viewing_side: str = "starboard bow"
     frames_per_pose: int = 1
     seed_refused: bool = True
+    supersample: int = 2
 
     def __post_init__(self) -> None:
         if self.codec not in ("png", "h264"):
             raise ValueError(f"codec must be 'png' or 'h264', got {self.codec!r}")
+        if isinstance(self.supersample, bool) or self.supersample not in range(1, 9):
+            raise ValueError(f"supersample must be an integer 1..8, got {self.supersample!r}")
         if int(self.frames_per_pose) < 1:
             raise ValueError(f"frames_per_pose must be >= 1, got {self.frames_per_pose}")
         object.__setattr__(self, "resolution_wh", tuple(int(v) for v in self.resolution_wh))
@@ -174,7 +182,9 @@ class VerificationSetup:
         per = ("one image per pose" if self.frames_per_pose == 1
                else f"mean pose of {self.frames_per_pose} frames per pose (still video)")
         return (f"{w}x{h} {codec}, {per}; one {self.size_m * 1000:.0f} mm cube alone; camera {self.distance_m:g} m away, "
-                f"{self.elevation_deg:g} deg up, {self.azimuth_deg:g} deg off +x towards -y; render seed {self.seed}")
+                f"{self.elevation_deg:g} deg up, {self.azimuth_deg:g} deg off +x towards -y; render seed {self.seed}; "
+                + (f"optics blur at {self.supersample}x{self.supersample} sub-pixels, then pixel integration"
+                   if self.supersample > 1 else "blur applied to the integrated pixels"))
 
 
 def verification_scene(setup: VerificationSetup) -> Scene:
@@ -361,7 +371,7 @@ def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: P
     if not (stamp.exists() and json.loads(stamp.read_text()) == json.loads(json.dumps(params))):
         for old in folder.glob("image_*.png"):  # a longer earlier run would leave extra images
             old.unlink()
-        render_static(scene, poses, folder, RenderOptions(seed=setup.seed))
+        render_static(scene, poses, folder, RenderOptions(seed=setup.seed, supersample=setup.supersample))
         if setup.codec == "h264":
             with H264Writer(folder / "video.mp4", setup.resolution_wh, Fraction(1), setup.crf) as video:
                 for k in range(poses.shape[0]):

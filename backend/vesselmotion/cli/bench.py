@@ -150,13 +150,16 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
 @click.option("--seed-refused/--no-seed-refused", default=True, show_default=True,
               help="Measure an image the detector refuses (an ambiguous labelling) from an operator's seed "
                    "(the renderer's corners, <= 2 px off) instead of leaving a failed row; such rows say 'seeded'.")
-def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose, seed_refused):
+@click.option("--supersample", type=click.IntRange(1, 8), default=2, show_default=True,
+              help="Render the cube at NxN sub-pixels, blurred before they are integrated into pixels as by "
+                   "a camera's optics; 1: blur the integrated pixels (the renderer of the benchmark clips).")
+def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose, seed_refused, supersample):
     """The study's static tests (Tables 1-6): one cube displaced and rotated, each pose measured on its own."""
     from ..bench.verification import VerificationSetup, format_report, run_verification
 
     wh = _resolution(resolution)
     setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf, frames_per_pose=frames_per_pose,
-                              seed_refused=seed_refused)
+                              seed_refused=seed_refused, supersample=supersample)
     configs = {}
     for spec in [s.strip() for s in solvers.split(",") if s.strip()]:
         name, _, extra = spec.partition("+")
@@ -169,5 +172,6 @@ def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose
         else:
             configs[label] = solver
     folder = Path(workdir) / (f"{wh[0]}x{wh[1]}-seed{seed}-{codec}" + (f"-crf{crf}" if codec == "h264" else "")
-                              + (f"-x{frames_per_pose}" if frames_per_pose > 1 else ""))
+                              + (f"-x{frames_per_pose}" if frames_per_pose > 1 else "")
+                              + (f"-ss{supersample}" if supersample > 1 else ""))
     click.echo(format_report(run_verification(setup, folder, configs), setup))
