@@ -1,5 +1,6 @@
 """``vesselmotion synth``: a tiny clip, static images, and one-line errors."""
 
+import cv2
 import numpy as np
 from click.testing import CliRunner
 
@@ -29,6 +30,21 @@ def test_synth_static_renders_one_image_per_pose(tmp_path):
     np.testing.assert_allclose(read_motions(tmp_path / "out" / "truth.csv").motions[1], [0.1, 0, 0, 0, 0, 30])
 
 
+def test_supersampled_stills_differ_only_around_the_cube(tmp_path):
+    poses = tmp_path / "poses.csv"
+    poses.write_text("surge,sway,heave,roll,pitch,yaw\n0,0,0,0,0,0\n")
+    images = {}
+    for ss in ("1", "2"):
+        res = _run(str(tmp_path / ss), "--static", str(poses), "--scene", "cube", "--resolution", "640x360",
+                   "--noise", "0", "--supersample", ss)
+        assert res.exit_code == 0, res.output
+        images[ss] = cv2.imread(str(tmp_path / ss / "image_0000.png")).astype(int)
+    diff = np.abs(images["1"] - images["2"]).max(axis=2)
+    ys, xs = np.nonzero(diff)
+    assert diff.max() >= 2  # the cube's edges
+    assert xs.max() - xs.min() < 120 and ys.max() - ys.min() < 120  # and nowhere else (same noise)
+
+
 def _one_error_line(res):
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
     return len(lines) == 1 and "rror" in lines[0]
@@ -36,7 +52,8 @@ def _one_error_line(res):
 
 def test_bad_options_give_one_line_and_a_nonzero_exit(tmp_path):
     for args in (["--fps", "abc"], ["--fps", "-3"], ["--resolution", "12x"], ["--resolution", "321x180"],
-                 ["--crf", "99"], ["--contrast", "0"], ["--scene", "boat"], ["--duration", "0"]):
+                 ["--crf", "99"], ["--contrast", "0"], ["--scene", "boat"], ["--duration", "0"],
+                 ["--supersample", "0"], ["--supersample", "9"]):
         res = _run(str(tmp_path / "x"), *args)
         assert res.exit_code != 0, args
         assert _one_error_line(res), (args, res.output)

@@ -81,6 +81,9 @@ def _summary(s: ClipSummary, what: str) -> None:
 @click.option("--noise", type=float, default=1.5, show_default=True, help="Read noise sigma, DN.")
 @click.option("--blur", type=float, default=0.7, show_default=True, help="Optical blur sigma, px.")
 @click.option("--crf", type=int, default=18, show_default=True, help="H.264 quality (0-51, lower is better).")
+@click.option("--supersample", type=int, default=1, show_default=True,
+              help="Render the bodies at NxN sub-pixels and blur them before the pixels integrate, as a "
+                   "camera does (1-8; 1: blur the integrated pixels, as the benchmark clips).")
 @click.option("--static", "poses_csv", type=click.Path(dir_okay=False),
               help="CSV of poses (surge,sway,heave [m], roll,pitch,yaw [deg]): one PNG each, no video.")
 @click.option("--scene", "scene_name", type=click.Choice(sorted(_SCENES)), default="vessel",
@@ -90,12 +93,12 @@ def _summary(s: ClipSummary, what: str) -> None:
               help="Knock a target out of place at S seconds by DX,DY,DZ mm (vessel axes); vessel.json "
                    "keeps its declared position (target-health tests).")
 def synth_command(out_dir: str, duration: float, fps: float, resolution: str, seed: int, no_glints: bool,
-                  contrast: float, noise: float, blur: float, crf: int, poses_csv: str | None,
+                  contrast: float, noise: float, blur: float, crf: int, supersample: int, poses_csv: str | None,
                   scene_name: str, shift_text: str | None) -> None:
     """Render a synthetic scene with exact ground truth into OUT_DIR."""
     try:
         options = RenderOptions(seed=seed, glints=not no_glints, contrast=contrast, noise_sigma_dn=noise,
-                                blur_sigma_px=blur, crf=crf)
+                                blur_sigma_px=blur, crf=crf, supersample=supersample)
         scene = _SCENES[scene_name](_resolution(resolution))
         if poses_csv is not None and shift_text is not None:
             raise click.ClickException("--shift needs a clip: it cannot be combined with --static")
