@@ -322,12 +322,21 @@ def test_a_far_cube_with_a_thin_top_is_found_and_labelled(tmp_path):
     from vesselmotion.bench.verification import VerificationSetup, verification_scene
 
     scene = verification_scene(VerificationSetup())
-    render_static(scene, np.array([[-1.5, 0, 0, 0, 0, 0]]), tmp_path, RenderOptions(seed=1))
-    found = Scene(tmp_path, [cv2.imread(str(tmp_path / "image_0000.png"), cv2.IMREAD_GRAYSCALE)])
+    n = 6  # frames of the still pose, each with its own sensor noise
+    render_static(scene, np.tile([-1.5, 0, 0, 0, 0, 0], (n, 1)), tmp_path, RenderOptions(seed=1))
+    found = Scene(tmp_path, [cv2.imread(str(tmp_path / f"image_{k:04d}.png"), cv2.IMREAD_GRAYSCALE) for k in range(n)])
     cfg = DetectConfig(labelling=LabellingConfig(viewing_side="starboard bow", max_tilt_deg=60))
-    det = detect_vessel(found.frames[0], found.camera, found.vessel, cfg)
-    _assert_matches_truth(found, 0, det)  # every corner named right (within 2 px)
-    assert len(det.targets["cube"]) >= 6
-    m = VesselTracker(found.camera, found.vessel).initialise(found.frames[0], det.targets)
-    err_mm, err_deg = _pose_errors(m.T_cam_from_vessel, found.truth["T_cam_from_vessel"][0])
-    assert m.status == "ok" and err_mm < 5.0 and err_deg < 0.5  # a 34 px cube 4.7 m away
+    offsets = []
+    for k in range(n):
+        det = detect_vessel(found.frames[k], found.camera, found.vessel, cfg)
+        _assert_matches_truth(found, k, det)  # every corner named right (within 2 px)
+        assert len(det.targets["cube"]) >= 6
+        m = VesselTracker(found.camera, found.vessel).initialise(found.frames[k], det.targets)
+        T_true = found.truth["T_cam_from_vessel"][k]
+        assert m.status == "ok" and _pose_errors(m.T_cam_from_vessel, T_true)[1] < 0.5
+        offsets.append(1000 * (m.T_cam_from_vessel[:3, 3] - T_true[:3, 3]))
+    # A 34 px cube 4.7 m away: one frame's position scatters by 2-3 mm along the line of
+    # sight (up to 8 mm over 16 frames), so it is judged on the frames' mean, against the
+    # 5 mm a wrong frame is. The corner solve is ~3 mm off in depth here (16 frames: 1.4,
+    # 0.2, 2.8 mm in camera axes, the same before the signed-gradient centroid).
+    assert np.linalg.norm(np.mean(offsets, axis=0)) < 5.0

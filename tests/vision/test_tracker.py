@@ -8,7 +8,7 @@ from vesselmotion.formats.camera import read_camera
 from vesselmotion.formats.seed import read_seed
 from vesselmotion.formats.vessel import read_vessel
 from vesselmotion.ingest.sources import open_source
-from vesselmotion.vision.pose import SolverConfig
+from vesselmotion.vision.pose import SolverConfig, solve_pose
 from vesselmotion.vision.tracker import TrackerConfig, VesselTracker
 
 
@@ -83,8 +83,13 @@ def test_posit_reports_its_own_pose_while_tracking_stays_least_squares(small_cli
     for i, (a, b) in enumerate(zip(rp, rd)):
         # Same points, a different solver: POSIT's pose is really the one reported...
         assert np.abs(a.T_cam_from_vessel - b.T_cam_from_vessel).max() > 1e-7
-        # ...and its image RMS is above the least-squares one on the same points.
-        assert a.rms_px >= b.rms_px - 1e-9
+        # ...and its image RMS is above the least-squares one on the same points (an
+        # unweighted solve: the default tracker's own pose is weighted, so its RMS is not
+        # the least possible).
+        X = np.array([o.xyz_m for o in a.points])
+        uv = np.array([o.xy_px for o in a.points])
+        ls = solve_pose(X, uv, cam, SolverConfig(method="sqpnp", refine=True))
+        assert a.rms_px >= ls.rms_px - 1e-9
         assert np.linalg.norm(a.T_cam_from_vessel[:3, 3] - truth["T_cam_from_vessel"][i][:3, 3]) < 0.02
 
 

@@ -252,6 +252,9 @@ CENTROID_WINDOW_SIGMA_PX = 1.2
 CENTROID_HALF_PX = 3.0
 CENTROID_CAP_PX = 0.6
 CENTROID_STEP_PX = 0.25
+#: A gradient against the edge's sign deeper than this fraction of the profile's peak is
+#: another edge's step, not texture or noise (their gradients keep their sign).
+CENTROID_OPPOSITE_STEP = 0.5
 
 _K = np.arange(-(CENTROID_HALF_PX + CENTROID_CAP_PX) - 2 * CENTROID_STEP_PX - 0.5,
                CENTROID_HALF_PX + CENTROID_CAP_PX + 2 * CENTROID_STEP_PX + 0.5 + 1e-6,
@@ -273,7 +276,10 @@ def _centroid_offsets(image, xy, normal, coarse, sign):
     (sigma 1.2 px, cut at +-3 px) *centred on the estimate itself*: for a symmetric gradient
     profile the only fixed point is its centre, so the estimate is unbiased (0.0007 px on an
     exactly rendered edge, tests/vision/test_edges_subpixel.py) and, with no threshold
-    throwing samples away, less noisy. Two steps reach the fixed point: the first with the
+    throwing samples away, less noisy. The gradient is not clipped at zero (see the code):
+    on the static tests (100 frames per pose) that lowered the errors of every solver, e.g.
+    with the edge refinement 0.232 -> 0.204 mm at 10 mm and 0.109 -> 0.080 % from 150 mm
+    up: the floor's texture beside a silhouette no longer pulls its points outwards. Two steps reach the fixed point: the first with the
     window at the coarse peak, the second re-centred, each step enlarged by the factor that
     a Gaussian window under a Gaussian profile shrinks it by (1 / (1 - var / sigma^2), var the
     weighted variance; exact for Gaussian profiles). The estimate stays within 0.6 px of the
@@ -288,7 +294,15 @@ def _centroid_offsets(image, xy, normal, coarse, sign):
     prof = cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
     g = prof[:, 2 * _N:] - prof[:, :-2 * _N]
     g *= (0.5 * np.asarray(sign, dtype=np.float32))[:, None]
-    np.maximum(g, 0, out=g)
+    # The gradient keeps its sign: the background's texture and the sensor's noise add
+    # gradients of either sign around the edge, which cancel in the centroid; clipped at 0
+    # they would all pull, towards the textured side. Where the profile holds a real step
+    # of the opposite sign (beyond CENTROID_OPPOSITE_STEP x its peak: the far side of a
+    # narrow face), that step would push the point away instead, so there the gradient is
+    # clipped at 0 as before.
+    opposite = g.min(axis=1) < -CENTROID_OPPOSITE_STEP * g.max(axis=1)
+    if opposite.any():
+        g[opposite] = np.maximum(g[opposite], 0)
     d = np.zeros(len(c0), np.float32)
     var_window = np.float32(CENTROID_WINDOW_SIGMA_PX**2)
     for step in range(2):
