@@ -238,7 +238,8 @@ class FrameRenderer:
 
         ``img`` (H, W, 3) float32 is used as scratch space (its content is lost). Noise
         is seeded by the options' seed and ``frame_index``, so a frame renders identically
-        every time.
+        every time. With ``supersample`` > 1, ``img`` must be the latest :meth:`render`'s
+        image: the bodies' sub-pixel patch that render kept is integrated into it here.
         """
         opt = self.options
         if opt.contrast != 1.0:
