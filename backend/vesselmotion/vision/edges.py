@@ -277,9 +277,10 @@ def _centroid_offsets(image, xy, normal, coarse, sign):
     profile the only fixed point is its centre, so the estimate is unbiased (0.0007 px on an
     exactly rendered edge, tests/vision/test_edges_subpixel.py) and, with no threshold
     throwing samples away, less noisy. The gradient is not clipped at zero (see the code):
-    on the static tests (100 frames per pose) that lowered the errors of every solver, e.g.
-    with the edge refinement 0.232 -> 0.204 mm at 10 mm and 0.109 -> 0.080 % from 150 mm
-    up: the floor's texture beside a silhouette no longer pulls its points outwards. Two steps reach the fixed point: the first with the
+    on the static tests (100 frames per pose) that lowered the errors with the edge
+    refinement from 0.232 to 0.206 mm at 10 mm and from 0.109 to 0.090 % from 150 mm up,
+    and those of the corner solve too: the floor's texture beside a silhouette no longer
+    pulls its points outwards. Two steps reach the fixed point: the first with the
     window at the coarse peak, the second re-centred, each step enlarged by the factor that
     a Gaussian window under a Gaussian profile shrinks it by (1 / (1 - var / sigma^2), var the
     weighted variance; exact for Gaussian profiles). The estimate stays within 0.6 px of the
