@@ -56,3 +56,39 @@ def test_a_parallel_edge_three_pixels_away_does_not_capture_it():
     off, _, _, valid = _profile_peaks(img, np.array([[24.0, 12.0]]), np.array([[1.0, 0.0]]), 4.0, np.array([1]))
     assert valid[0]
     assert abs(24.0 + off[0] - 24.3) < 0.15
+
+
+def test_background_texture_pulls_the_signed_centroid_less_than_a_clipped_one(monkeypatch):
+    """A face (120) over a textured background (60, zero-mean texture of 6 DN rms, 1 px
+    grain) that it covers: every profile's texture is different. Clipped at zero, the
+    texture's gradients of the edge's sign all pull the point towards the background; kept
+    signed, they largely cancel."""
+    import cv2
+
+    import vesselmotion.vision.edges as edges
+
+    rng = np.random.default_rng(5)
+    m = 6000
+
+    def mean_errors():
+        out = []
+        for phase in (0.0, 0.25, 0.5, 0.75):
+            x0 = 24.0 + phase
+            img = _edge_image(x0, 0.7, 60.0, 120.0, size=(m, 48))
+            tex = cv2.GaussianBlur(rng.normal(0, 1, img.shape).astype(np.float32), (0, 0), sigmaX=1.0, sigmaY=0.01)
+            tex *= 6.0 / tex.std()
+            seen = 1.0 - (img - 60.0) / 60.0  # where the face does not cover the background
+            xy = np.column_stack([np.full(m, 24.0), np.arange(m, dtype=float)])
+            off, _, _, valid = _profile_peaks((img + tex * seen).astype(np.float32), xy,
+                                              np.tile([1.0, 0.0], (m, 1)), 4.0, np.ones(m))
+            out.append(np.mean(24.0 + off[valid] - x0))
+        return np.array(out)
+
+    signed = mean_errors()
+    # A threshold below any profile's minimum makes every profile "hold an opposite step":
+    # the gradient is then clipped at zero everywhere, as before.
+    monkeypatch.setattr(edges, "CENTROID_OPPOSITE_STEP", -1.0)
+    clipped = mean_errors()
+    assert np.all(clipped < -0.012)  # towards the background, at every phase
+    assert np.max(np.abs(signed)) < 0.013
+    assert np.mean(np.abs(signed)) < 0.7 * np.mean(np.abs(clipped))
