@@ -168,8 +168,7 @@ class VerificationSetup:
     def __post_init__(self) -> None:
         if self.codec not in ("png", "h264"):
             raise ValueError(f"codec must be 'png' or 'h264', got {self.codec!r}")
-        if isinstance(self.supersample, bool) or self.supersample not in range(1, 9):
-            raise ValueError(f"supersample must be an integer 1..8, got {self.supersample!r}")
+        RenderOptions(seed=self.seed, supersample=self.supersample)  # refuses a bad supersample now
         if int(self.frames_per_pose) < 1:
             raise ValueError(f"frames_per_pose must be >= 1, got {self.frames_per_pose}")
         object.__setattr__(self, "resolution_wh", tuple(int(v) for v in self.resolution_wh))

@@ -117,10 +117,10 @@ def densify_and_project(poly_cam_m: np.ndarray, camera, max_segment_px: float) -
 
 
 #: Native pixels around the bodies rendered at sub-pixels (``supersample`` > 1), and the
-#: part of them kept after the blur: the sub-pixel blur's own border and the seam where the
-#: background's two blurs meet stay this far (16 px) from any body's edge.
+#: outer part of them dropped after the blur (it saw the blur's reflected border): the seam
+#: where the background's two blurs meet stays 24 - 8 = 16 px from any body's edge.
 _SS_MARGIN_PX = 24
-_SS_KEEP_PX = 16
+_SS_DROP_PX = 8
 
 
 def _clip_above(poly: np.ndarray, z_level: float) -> np.ndarray:
@@ -285,10 +285,10 @@ class FrameRenderer:
         h, w = blurred.shape[:2]
         # Keep the inner part: the patch's outer pixels saw the blur's reflected border.
         # Where the patch reaches the frame's border, the frame's blur reflects there too.
-        a = (_SS_MARGIN_PX - _SS_KEEP_PX) if y0 > 0 else 0
-        b = (_SS_MARGIN_PX - _SS_KEEP_PX) if x0 > 0 else 0
-        c = ph - ((_SS_MARGIN_PX - _SS_KEEP_PX) if y0 + ph < h else 0)
-        d = pw - ((_SS_MARGIN_PX - _SS_KEEP_PX) if x0 + pw < w else 0)
+        a = _SS_DROP_PX if y0 > 0 else 0
+        b = _SS_DROP_PX if x0 > 0 else 0
+        c = ph - (_SS_DROP_PX if y0 + ph < h else 0)
+        d = pw - (_SS_DROP_PX if x0 + pw < w else 0)
         if c > a and d > b:
             blurred[y0 + a:y0 + c, x0 + b:x0 + d] = pixels[a:c, b:d]
 

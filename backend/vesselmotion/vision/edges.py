@@ -297,10 +297,10 @@ def _centroid_offsets(image, xy, normal, coarse, sign):
     g *= (0.5 * np.asarray(sign, dtype=np.float32))[:, None]
     # The gradient keeps its sign: the background's texture and the sensor's noise add
     # gradients of either sign around the edge, which largely cancel in the centroid (a
-    # second-order pull remains); clipped at 0 they would all pull, towards the textured side. Where the profile holds a real step
-    # of the opposite sign (beyond CENTROID_OPPOSITE_STEP x its peak: the far side of a
-    # narrow face), that step would push the point away instead, so there the gradient is
-    # clipped at 0 as before.
+    # second-order pull remains); clipped at 0 they would all pull, towards the textured
+    # side. Where the profile holds a real step of the opposite sign (beyond
+    # CENTROID_OPPOSITE_STEP x its peak: the far side of a narrow face), that step would
+    # push the point away instead, so there the gradient is clipped at 0 as before.
     opposite = g.min(axis=1) < -CENTROID_OPPOSITE_STEP * g.max(axis=1)
     if opposite.any():
         g[opposite] = np.maximum(g[opposite], 0)

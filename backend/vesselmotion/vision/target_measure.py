@@ -76,11 +76,13 @@ class CuboidMeasurer:
         expected polarity (E,), end points of the edges crowding them (C, 2, 3))."""
         R, t = _pose_parts(T_cam_from_vessel)
         view = target_view(self.target, R, t, faces=self._faces)
-        P = self.target.points_m
-        ends = np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in view.edges]).reshape(-1, 2, 3)
         pol = np.array([self._polarity.get(e, 0.0) for e in view.edges])
-        crowd = np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in view.crowding]).reshape(-1, 2, 3)
-        return view, ends, pol, crowd
+        return view, self._in_camera(view.edges, R, t), pol, self._in_camera(view.crowding, R, t)
+
+    def _in_camera(self, pairs, R, t) -> np.ndarray:
+        """End points (N, 2, 3) in camera axes of the point-name pairs ``pairs``."""
+        P = self.target.points_m
+        return np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in pairs]).reshape(-1, 2, 3)
 
     def corners(self, view, lines) -> list[PointObs]:
         """Corners from the measured lines of :meth:`plan`'s edges (learns polarities)."""

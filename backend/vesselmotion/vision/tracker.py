@@ -183,8 +183,7 @@ class VesselTracker:
             result = self._measure_and_solve(image, T, radius)
             if result.T_cam_from_vessel is None:
                 raise TrackingError(f"could not find the seeded targets in the seed frame ({result.status}: "
-                                    f"{result.n_points} points measured, a pose needs "
-                                    f"{max(self.config.min_points, 4)})")
+                                    f"{result.n_points} points measured, a pose needs {self._fewest_points})")
             T = result.T_cam_from_vessel
         for k in self._klt:
             k.set_template(image, T, seed_targets.get(k.target.name, {}))
@@ -265,9 +264,14 @@ class VesselTracker:
                 obs.extend(k.measure(image, T))
         return obs, edges
 
+    @property
+    def _fewest_points(self) -> int:
+        """Fewest measured points a frame's pose is solved from (a pose needs 4 at least)."""
+        return max(self.config.min_points, 4)
+
     def _measure_and_solve(self, image, T_pred, radius) -> FrameMeasurement:
         obs, edges = self._measure(image, T_pred, radius)
-        if len(obs) < max(self.config.min_points, 4):
+        if len(obs) < self._fewest_points:
             return FrameMeasurement("lost", None, float("nan"), tuple(obs))
         for _ in range(2):
             pose = self._solve(obs, T_pred)
