@@ -202,17 +202,23 @@ def test_the_edge_refinement_measures_the_seeded_45_degree_pitch(tmp_path):
     assert row.status == "seeded" and abs(row.error) < 0.2, (row.status, row.reason)
 
 
-def test_a_cube_raised_to_the_cameras_height_is_a_gap_not_a_wrong_pose(tmp_path):
+def test_a_cube_raised_to_the_cameras_height_is_measured_beside_its_top_sliver(tmp_path):
     """Heaved 1.5 m at the bench's set-up, the cube's top face turns to the camera by cos
-    0.07: a 2.5-4 px sliver along the sides' top edges, not measured. Measuring those edges
-    as if nothing were beside them put corners 0.3-0.7 px off and every solver reported
-    "ok" with 6.5-10.6 mm of cross-talk (over the 5 mm a wrong frame may not have). Kept
-    clear of the sliver, too few corners remain: a marked gap that says why."""
+    0.07: a 2.5-4 px sliver along the sides' top edges, too thin to be measured as a face.
+    Measuring those edges as if nothing were beside them put corners 0.3-0.7 px off and
+    every solver reported "ok" with 6.5-10.6 mm of cross-talk; skipping the points beside
+    the sliver left 3 corners, a gap. The two-step fit measures them: every solver is
+    within the issue's 0.1 % (1.5 mm) on the moved axis, one image alone, with cross-talk
+    well under what a wrong frame has (5 mm, 0.5 deg)."""
     (case,) = [c for c in static_cases() if c.dof == "heave" and c.true_value == 1.5]
     for rep in run_verification(VerificationSetup(), tmp_path, SOLVERS, [case]):
         row = rep.cases[0]
         assert rep.reference.status == "ok"
-        assert row.status == "lost" and "points measured, a pose needs" in row.reason, (rep.label, row.status)
+        assert row.status == "ok", (rep.label, row.status, row.reason)
+        assert row.n_points >= 6
+        assert row.error_percent < 0.1, (rep.label, row.error)
+        mm, deg = row.crosstalk()
+        assert mm < 2e-3 and deg < 0.2, (rep.label, mm, deg)
 
 
 def test_the_stills_blur_before_pixel_integration_unless_asked_not_to(tmp_path):

@@ -106,30 +106,100 @@ def test_polarity_rejects_the_wrong_edge():
     assert pos["down"] != pytest.approx(pos["up"], abs=1.0)
 
 
-def test_points_beside_a_crowding_sliver_are_skipped():
-    # A face (200 on 50) whose top edge has, along its left half, a 3.5 px sliver of
-    # another face (140) beyond it: a face seen nearly edge-on, in the image but not
-    # measured. Its far edge lies inside the top edge's centroid window there.
+def _render_optics_first(camera: CameraModel, layers, sigma_px: float) -> np.ndarray:
+    """Polygons (normalised coordinates, each (poly, value), painted in order) rendered as a
+    camera forms an image: the scene at 16 x 16 sub-pixels, blurred there by a Gaussian of
+    ``sigma_px``, then integrated over each pixel (blurring the integrated pixels instead
+    puts a pixel-phase error on every edge, which a model of two close steps picks up)."""
+    w, h = camera.image_size_wh
+    s = (np.arange(SS) + 0.5) / SS - 0.5
+    X, Y = np.meshgrid((np.arange(w)[:, None] + s).reshape(-1), (np.arange(h)[:, None] + s).reshape(-1))
+    n = camera.normalized_from_pixels(np.column_stack([X.ravel(), Y.ravel()]))
+    fine = np.zeros(len(n), np.float32)
+    for poly, value in layers:
+        inside = np.ones(len(n), dtype=bool)
+        x, y = poly[:, 0], poly[:, 1]
+        orient = np.sign(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+        for i in range(len(poly)):
+            a, e = poly[i], poly[(i + 1) % len(poly)] - poly[i]
+            inside &= orient * (e[0] * (n[:, 1] - a[1]) - e[1] * (n[:, 0] - a[0])) >= 0
+        fine[inside] = value
+    fine = cv2.GaussianBlur(fine.reshape(h * SS, w * SS), (0, 0), sigma_px * SS)
+    return fine.reshape(h, SS, w, SS).mean(axis=(1, 3))
+
+
+def _face_with_sliver(width_px: float, tilt: float = 0.0, sliver=140.0, sigma_px=0.7):
+    """A face (200 on a 50 background) whose top edge has, along its left half, a sliver
+    ``width_px`` wide of another face (``sliver``) beyond it: a face seen nearly edge-on,
+    in the image but not measured. Returns the image, the top edge and the sliver's other
+    edges (camera axes) and the top edge's true end points (px)."""
     cam = _camera([0, 0, 0, 0, 0])
-    face = np.array([[-0.1, -0.05], [0.1, -0.05], [0.1, 0.1], [-0.1, 0.1]])
-    y0 = -0.05 - 3.5 / 400.0
-    strip = np.array([[-0.1, y0], [0.0, y0], [0.0, -0.05], [-0.1, -0.05]])
-    img = _render_polygon(cam, face, fg=200.0, bg=50.0) + _render_polygon(cam, strip, fg=90.0, bg=0.0)
-    img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 0.7)
+    face = np.array([[-0.1, -0.05 - tilt], [0.1, -0.05 + tilt], [0.1, 0.1], [-0.1, 0.1]])
+    dy = width_px / cam.camera_matrix[1, 1]
+    strip = np.array([[-0.1, -0.05 - tilt - dy], [0.0, -0.05 - dy], [0.0, -0.05], [-0.1, -0.05 - tilt]])
+    ground = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    img = _render_optics_first(cam, [(ground, 50.0), (face, 200.0), (strip, sliver)], sigma_px)
     top = np.array([_segment_cam(face[0], face[1])])
     crowding = np.array([_segment_cam(strip[0], strip[1]), _segment_cam(strip[1], strip[2])])
     K = cam.camera_matrix
-    ends_px = face[:2] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    return cam, img, top, crowding, face[:2] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+
+
+@pytest.mark.parametrize("width_px,tilt", [(2.0, 0.0), (2.5, 0.0), (3.5, 0.0), (3.0, 0.004), (4.0, 0.004)])
+def test_an_edge_beside_a_sliver_is_measured_by_a_two_step_fit(width_px, tilt):
+    """The sliver's far edge lies inside the top edge's centroid window: measured as if
+    nothing were beside it, the edge is pulled 0.2-2.3 px. Kept clear of it (the sliver's
+    edges given as crowding, the two-step fit off), the line rests on the right half alone;
+    with the fit (the default), the crowded half is measured too, to a few thousandths of
+    a pixel, at every pixel phase of the two steps."""
+    cam, img, top, crowding, ends_px = _face_with_sliver(width_px, tilt)
 
     def end_errors(ln):
         return np.abs(ends_px @ ln.normal - ln.offset)
 
     pulled = measure_edges(img, cam, top, EdgeSearch(radius_px=4.0), None)[0]
-    clear = measure_edges(img, cam, top, EdgeSearch(radius_px=4.0), None, crowding)[0]
-    assert end_errors(pulled).max() > 0.3
-    assert end_errors(clear).max() < 0.02
-    # Only the right half, 5 px and more from the sliver, was used.
-    assert clear.n_points < 0.6 * pulled.n_points
+    skipped = measure_edges(img, cam, top, EdgeSearch(radius_px=4.0, crowding_fit=False), None, crowding)[0]
+    fitted = measure_edges(img, cam, top, EdgeSearch(radius_px=4.0), None, crowding)[0]
+    assert end_errors(pulled).max() > 0.15
+    assert end_errors(skipped).max() < 0.01
+    assert skipped.n_points < 0.6 * pulled.n_points  # only the right half, 5 px and more from the sliver
+    assert end_errors(fitted).max() < 0.01
+    assert fitted.n_points >= 0.9 * pulled.n_points
+
+
+def test_beside_a_sliver_the_two_step_fit_is_unbiased_under_noise():
+    """With sensor noise (2 DN) the points of the two-step fit scatter more than centroids
+    (six parameters from a strip of pixels), but do not shift: over 12 noisy images the
+    line's signed error at the crowded end averages to a few thousandths of a pixel, and a
+    single image's stays within a few hundredths."""
+    cam, img, top, crowding, ends_px = _face_with_sliver(3.0, 0.004)
+    rng = np.random.default_rng(5)
+    signed = []
+    for _ in range(12):
+        noisy = (img + rng.normal(0, 2.0, img.shape)).astype(np.float32)
+        ln = measure_edges(noisy, cam, top, EdgeSearch(radius_px=4.0), None, crowding)[0]
+        signed.append(float(ends_px[0] @ ln.normal - ln.offset))  # the left end: the sliver's
+    assert abs(np.mean(signed)) < 0.01
+    assert np.abs(signed).max() < 0.06
+
+
+def test_the_pixel_step_model_is_a_blurred_step_integrated_over_a_square_pixel():
+    """:func:`_pixel_step` against brute force: a unit step at 0 across the direction theta,
+    blurred by a Gaussian, averaged over 64 x 64 points of a square pixel centred at
+    distance d (the closed form holds for any angle)."""
+    from math import erf
+
+    from vesselmotion.vision.edges import _pixel_step
+
+    g = (np.arange(64) + 0.5) / 64 - 0.5
+    GX, GY = np.meshgrid(g, g)
+    for theta, s in ((0.0, 0.7), (0.3, 0.5), (np.pi / 4, 0.9), (1.2, 0.35)):
+        c, sn = abs(np.cos(theta)), abs(np.sin(theta))
+        for d in (-1.7, -0.6, -0.2, 0.0, 0.35, 0.9, 1.6):
+            u = d + GX * np.cos(theta) + GY * np.sin(theta)
+            brute = np.mean([0.5 * (1 + erf(x / (s * np.sqrt(2)))) for x in u.ravel()])
+            model = float(_pixel_step(np.array(d), s, max(c, 0.05), max(sn, 0.05)))
+            assert model == pytest.approx(brute, abs=2e-3), (theta, s, d)
 
 
 def test_empty_and_degenerate_inputs():

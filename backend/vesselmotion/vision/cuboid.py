@@ -7,7 +7,7 @@ face is visible when its outward normal points towards the camera by more than `
 (faces seen edge-on give no usable corners: their edges crowd together). A face turned
 towards the camera by less than that is still in the image, as a sliver a few pixels wide
 along the visible faces' edges: its edges are returned as ``crowding``, for the edge
-measurement to keep clear of. Occlusion by other objects is not modelled; the targets are
+measurement to fit beside (or keep clear of). Occlusion by other objects is not modelled; the targets are
 assumed convex.
 """
 

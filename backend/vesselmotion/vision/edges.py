@@ -9,7 +9,9 @@ position itself (:func:`_centroid_offsets`, free of pixel-locking bias);
 the edge points are undistorted and a straight line is fitted to them by weighted total
 least squares (weights = gradient strength); corners are intersections of their edges'
 lines. Lens distortion curves straight edges in the raw image, which is why the fit is done
-on undistorted points.
+on undistorted points. Beside a face seen nearly edge-on (a sliver a few pixels wide, whose
+far edge would lie inside the centroid window) the edge point comes from a model of two
+blurred steps fitted to the pixels instead (:func:`_two_step_offsets`).
 
 Coordinates: raw pixels as in formats.md (origin at the centre of the top-left pixel);
 "undistorted pixels" are those of an ideal camera with the same matrix K and no distortion.
@@ -63,10 +65,17 @@ class EdgeSearch:
     crowding_clearance_px : float
         Samples closer than this (raw pixels) to an image edge the model does not measure
         (the ``crowding`` edges of a face seen nearly edge-on,
-        :class:`~vesselmotion.vision.cuboid.CuboidView`) are skipped: that edge's blurred
-        step would lie inside the sample's centroid window (+-3 px) and pull it over. On a
-        cube raised to the camera's height, its top face a 3-4 px sliver, the edges beside
-        the sliver were 0.3-0.7 px off and a corner 0.7 px.
+        :class:`~vesselmotion.vision.cuboid.CuboidView`) are not measured by the centroid:
+        that edge's blurred step would lie inside the centroid window (+-3 px) and pull the
+        point over. On a cube raised to the camera's height, its top face a 3-4 px sliver,
+        the edges beside the sliver were 0.3-0.7 px off and a corner 0.7 px. Such samples
+        are measured by the two-step fit (``crowding_fit``) or skipped.
+    crowding_fit : bool
+        Where a crowding edge runs beside the measured one (within 30 deg, 1.2 px or more
+        away), measure the edge point by a model of the two blurred steps fitted to the
+        pixels (:func:`_two_step_offsets`) instead of skipping it. A sliver that runs the
+        whole length of an edge (a cube at the camera's height) would otherwise leave no
+        points at all.
     """
 
     radius_px: float = 4.0
@@ -76,6 +85,7 @@ class EdgeSearch:
     max_samples: int = 120
     corner_clearance_px: float = 3.0
     crowding_clearance_px: float = 5.0
+    crowding_fit: bool = True
 
 
 @dataclass(frozen=True)
@@ -361,7 +371,8 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
         Expected gradient sign per edge (+1/-1), 0 or None where unknown.
     crowding_cam_m : ndarray (C, 2, 3), optional
         Image edges that are not measured but lie close to measured ones (camera axes,
-        metres); no edge point is taken within ``search.crowding_clearance_px`` of them.
+        metres). Within ``search.crowding_clearance_px`` of them an edge point is fitted
+        beside a parallel one (two steps, ``search.crowding_fit``) or not taken.
 
     Returns
     -------
@@ -373,15 +384,235 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
     xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples,
                                       search.corner_clearance_px, (search.min_points + 2) * search.spacing_px)
+    sep = None
     if crowding_cam_m is not None and len(crowding_cam_m) and seg.size:
-        clear = _clear_of(camera, xy, crowding_cam_m, search.crowding_clearance_px)
-        xy, normal, seg = xy[clear], normal[clear], seg[clear]
+        sep = _crowding_separation(camera, xy, normal, crowding_cam_m, search.crowding_clearance_px)
+        # Crowded samples without a parallel neighbour to fit beside (near a corner of the
+        # sliver, or everywhere when the two-step fit is off) are skipped.
+        keep = np.isnan(sep) | (np.isfinite(sep) & search.crowding_fit)
+        xy, normal, seg, sep = xy[keep], normal[keep], seg[keep], sep[keep]
     out: list[EdgeLine | None] = [None] * E
     if seg.size == 0:
         return out
-    offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg])
+    crowded = np.zeros(seg.size, bool) if sep is None else np.isfinite(sep)
+    if crowded.all():
+        offset = np.zeros(seg.size)
+        strength, sign, valid = np.zeros(seg.size), np.zeros(seg.size), np.zeros(seg.size, bool)
+    else:
+        offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg])
+    if crowded.any():
+        c = np.flatnonzero(crowded)
+        offset[c], strength[c], sign[c], valid[c] = _two_step_offsets(image, xy[c], normal[c], sep[c],
+                                                                      search.radius_px, pol_e[seg[c]])
     und = camera.undistorted_pixels(xy + normal * offset[:, None])
-    return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points)
+    return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points, crowded)
+
+
+#: Beside a sliver: the crowding edge must run within this angle of the measured one for a
+#: two-step fit, and lie at least TWO_STEP_MIN_SEP_PX from it (closer, the steps merge).
+TWO_STEP_MAX_ANGLE_DEG = 30.0
+TWO_STEP_MIN_SEP_PX = 1.2
+
+
+def _crowding_separation(camera: CameraModel, xy: np.ndarray, normal: np.ndarray, segments_cam_m,
+                         clearance_px: float) -> np.ndarray:
+    """Per sample (M,): NaN where it lies ``clearance_px`` or more from every crowding segment;
+    else the signed distance (px, along its normal) to the nearest crowding segment that runs
+    nearly parallel to it (within TWO_STEP_MAX_ANGLE_DEG) at least TWO_STEP_MIN_SEP_PX away;
+    +inf where there is none (the sample is to be skipped)."""
+    clear = _clear_of(camera, xy, segments_cam_m, clearance_px)
+    out = np.full(len(xy), np.nan)
+    if clear.all():
+        return out
+    ends = camera.project(np.asarray(segments_cam_m, dtype=float).reshape(-1, 3)).reshape(-1, 2, 2)
+    a, d = ends[:, 0], ends[:, 1] - ends[:, 0]
+    length = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+    m = np.stack([-d[:, 1], d[:, 0]], axis=1) / length[:, None]  # unit normals of the crowding chords
+    p, n = xy[~clear], normal[~clear]
+    mn = n @ m.T  # (K, C): cos of the angle between the two normals
+    parallel = np.abs(mn) >= np.cos(np.radians(TWO_STEP_MAX_ANGLE_DEG))
+    s = ((a[None] - p[:, None]) * m[None]).sum(2) / np.where(parallel, mn, 1.0)  # along the sample's normal
+    hit = p[:, None] + s[..., None] * n[:, None]
+    t = ((hit - a[None]) * d[None]).sum(2) / (length**2)[None]
+    ok = parallel & (t >= 0) & (t <= 1) & (np.abs(s) >= TWO_STEP_MIN_SEP_PX) & (np.abs(s) <= clearance_px)
+    near = np.where(ok, np.abs(s), np.inf)
+    j = np.argmin(near, axis=1)
+    rows = np.arange(len(p))
+    out[~clear] = np.where(ok[rows, j], s[rows, j], np.inf)
+    return out
+
+
+#: Margin (px) of the two-step fit's profile beyond the search radius on the face's side and
+#: beyond the far step; half-width (px) of the strip of pixels along the edge that it uses.
+_TWO_STEP_MARGIN_PX = 3.0
+_TWO_STEP_HALF_ALONG_PX = 1.0
+
+
+def _two_step_offsets(image, xy, normal, sep, radius_px: float, polarity):
+    """Edge positions beside a sliver: a model of two blurred steps fitted to the pixels.
+
+    The profile across a measured edge at ``xy`` (along ``normal``) also holds, ``sep`` px
+    away, the far edge of a face seen nearly edge-on, too close for the centroid window to
+    keep clear of (2.5-4 px: the window reaches +-3 px). Both are straight steps of the same
+    blur, so the pixels of a strip across the edge (``_TWO_STEP_HALF_ALONG_PX`` either side
+    of the sample, each at its own distance ``u`` along the normal) are modelled as
+    ``a + b E(u - x1) + c E(u - x2)``: ``E`` is a straight step blurred by a Gaussian of
+    width ``s`` and integrated over the pixel (a square, whose footprint across an edge at
+    angle theta is a box of width |cos theta| convolved with one of |sin theta|:
+    :func:`_pixel_step`); the pixels themselves are fitted, not an interpolated profile.
+    Least squares over ``u`` in
+    ``[-radius - 3, sep + radius + 3]``: first on a grid of ``x1`` (within the radius, the
+    steps ``sep`` apart), the linear ``a, b, c`` solved exactly at each node; then
+    Gauss-Newton on ``x1, x2, s``; then again with ``s`` fixed at the median of all
+    profiles' (one blur per image). ``x1`` is the edge point. Valid where the near step has
+    the expected ``polarity`` (when known) and the steps stay at least TWO_STEP_MIN_SEP_PX
+    apart within the radius. On an exactly rendered sliver 2-4 px wide
+    (tests/vision/test_edges.py) the fitted edge is within 0.01 px at every pixel phase
+    tried, where the centroid is pulled 0.2-2.3 px.
+
+    Returns (offset_px, strength, sign, valid) as :func:`_profile_peaks`; ``strength`` is the
+    fitted near step's peak gradient, about ``|b| / (sqrt(s^2 + 1/12) sqrt(2 pi))``.
+    """
+    M = len(xy)
+    flip = np.where(sep < 0, -1.0, 1.0)
+    n = normal * flip[:, None]  # the crowding edge lies on the +u side
+    dist = np.abs(sep)
+    u, val = _strip_pixels(image, xy, n, radius_px + _TWO_STEP_MARGIN_PX,
+                           dist + radius_px + _TWO_STEP_MARGIN_PX, _TWO_STEP_HALF_ALONG_PX)
+    w = np.isfinite(u).astype(float)
+    u = np.nan_to_num(u)
+    model = _Steps(u, val, w, n)
+    best = np.full(M, np.inf)
+    start = np.zeros(M)
+    s0 = np.full(M, 0.7)
+    for x1 in np.arange(-np.floor(radius_px), np.floor(radius_px) + 1e-6, 0.25):
+        sse = model.linear(np.column_stack([np.full(M, x1), x1 + dist]), s0)[1]
+        better = sse < best
+        best[better], start[better] = sse[better], x1
+    x, blur = model.refine(np.column_stack([start, start + dist]), s0, fit_blur=True)
+    blur = np.full(M, float(np.median(blur)))
+    x, blur = model.refine(x, blur, fit_blur=False)
+    coef, _ = model.linear(x, blur)
+    b = coef[:, 1]
+    x1, x2 = x[:, 0], x[:, 1]
+    sign_near = np.sign(b) * flip
+    pol = np.asarray(polarity, dtype=float)
+    valid = (np.isfinite(x1) & (np.abs(x1) <= radius_px) & (x2 - x1 >= TWO_STEP_MIN_SEP_PX)
+             & ((pol == 0) | (sign_near == pol)) & (np.abs(b) > 0) & (w.sum(1) >= 8))
+    strength = np.abs(b) / (np.sqrt(blur**2 + 1 / 12) * np.sqrt(2 * np.pi))
+    return flip * np.nan_to_num(x1), np.maximum(strength, 1e-3), np.where(pol != 0, pol, sign_near), valid
+
+
+def _strip_pixels(image, xy, n, behind_px: float, ahead_px: np.ndarray, half_along_px: float):
+    """The pixels of a strip across each sample's edge: their distances ``u`` along ``n`` (M, K),
+    NaN in the padding, and values (M, K); ``u`` in ``[-behind_px, ahead_px]``, the along-edge
+    distance within ``half_along_px``."""
+    R = int(np.ceil(max(behind_px, float(np.max(ahead_px))))) + 1
+    k = np.arange(-R, R + 1)
+    oy, ox = np.meshgrid(k, k, indexing="ij")
+    base = np.round(xy).astype(int)
+    px = base[:, None, 0] + ox.reshape(1, -1)
+    py = base[:, None, 1] + oy.reshape(1, -1)
+    dx, dy = px - xy[:, 0:1], py - xy[:, 1:2]
+    u = dx * n[:, 0:1] + dy * n[:, 1:2]
+    v = -dx * n[:, 1:2] + dy * n[:, 0:1]
+    h, w_img = image.shape[:2]
+    inside = (px >= 0) & (py >= 0) & (px < w_img) & (py < h)
+    sel = inside & (np.abs(v) <= half_along_px) & (u >= -behind_px) & (u <= ahead_px[:, None])
+    K = int(sel.sum(1).max())
+    order = np.argsort(~sel, axis=1, kind="stable")[:, :K]
+    rows = np.arange(len(xy))[:, None]
+    keep = sel[rows, order]
+    uu = np.where(keep, u[rows, order], np.nan)
+    vals = image[np.clip(py[rows, order], 0, h - 1), np.clip(px[rows, order], 0, w_img - 1)].astype(float)
+    return uu, np.where(keep, vals, 0.0)
+
+
+_SQRT2 = np.sqrt(2.0)
+_INV_SQRT2PI = 1.0 / np.sqrt(2 * np.pi)
+
+
+def _phi(z):
+    """Normal distribution function, vectorised (Numerical Recipes' erfc, relative error < 1.2e-7)."""
+    x = np.abs(z) / _SQRT2
+    t = 1.0 / (1.0 + 0.5 * x)
+    poly = (-x * x - 1.26551223 + t * (1.00002368 + t * (0.37409196 + t * (0.09678418 + t * (-0.18628806
+            + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+    half_erfc = 0.5 * t * np.exp(poly)
+    return np.where(z >= 0, 1.0 - half_erfc, half_erfc)
+
+
+def _pixel_step(d, s, fa, fb):
+    """A unit step at 0 blurred by a Gaussian (sigma ``s``) and integrated over a pixel whose
+    footprint across the edge is a box of width ``fa`` convolved with one of width ``fb``,
+    at distance ``d`` (all px; arrays broadcast). Closed form: the second antiderivative of
+    the normal distribution function, ``H(z) = ((z^2 + 1) Phi(z) + z phi(z)) / 2``, taken
+    at the trapezoid's four break points."""
+    out = 0.0
+    for c, e in (((fa + fb) / 2, 1.0), ((fa - fb) / 2, -1.0), ((fb - fa) / 2, -1.0), (-(fa + fb) / 2, 1.0)):
+        z = (d + c) / s
+        out = out + e * 0.5 * ((z * z + 1) * _phi(z) + z * np.exp(-0.5 * z * z) * _INV_SQRT2PI)
+    return out * s * s / (fa * fb)
+
+
+class _Steps:
+    """Least squares of ``a + sum_j b_j E(u - x_j)`` (k parallel steps of one blur ``s``) to
+    pixels (u, value, weight) per row: :func:`_pixel_step` steps for pixels whose footprint
+    lies across ``normal`` (M, 2); the levels are solved exactly."""
+
+    def __init__(self, u, val, w, normal):
+        self.u, self.sq = u, np.sqrt(w)
+        self.y = val * self.sq
+        self.fa = np.abs(normal[:, 0:1]).clip(0.05, 1.0)
+        self.fb = np.abs(normal[:, 1:2]).clip(0.05, 1.0)
+
+    def _basis(self, x, s):
+        cols = [np.ones_like(self.u)] + [_pixel_step(self.u - x[:, j:j + 1], s[:, None], self.fa, self.fb)
+                                        for j in range(x.shape[1])]
+        return np.stack(cols, axis=2) * self.sq[..., None]
+
+    def _solve(self, x, s):
+        B = self._basis(x, s)
+        k = B.shape[2]
+        A = np.einsum("mui,muj->mij", B, B) + 1e-9 * np.eye(k)
+        coef = np.linalg.solve(A, np.einsum("mui,mu->mi", B, self.y)[..., None])[..., 0]
+        return coef, self.y - np.einsum("mui,mi->mu", B, coef)
+
+    def linear(self, x, s):
+        """The least-squares levels (M, 1 + k) for positions x (M, k) and blur s (M,), and the SSE."""
+        coef, r = self._solve(x, s)
+        return coef, (r * r).sum(1)
+
+    def refine(self, x, s, fit_blur: bool, iterations: int = 10, h: float = 1e-4):
+        """Levenberg-Marquardt on the positions (and the blur) with the levels solved exactly
+        at every step (variable projection; Jacobian by central differences)."""
+        theta = np.column_stack([x, s])
+        k = x.shape[1] + (1 if fit_blur else 0)
+        lam = np.full(len(theta), 1e-3)
+        _, sse = self.linear(theta[:, :-1], theta[:, -1])
+        for _ in range(iterations):
+            cols = []
+            for j in range(k):
+                j = j if j < x.shape[1] else theta.shape[1] - 1
+                up, dn = theta.copy(), theta.copy()
+                up[:, j] += h
+                dn[:, j] -= h
+                cols.append((self._solve(up[:, :-1], up[:, -1])[1] - self._solve(dn[:, :-1], dn[:, -1])[1]) / (2 * h))
+            J = np.stack(cols, axis=2)
+            r = self._solve(theta[:, :-1], theta[:, -1])[1]
+            H = np.einsum("mui,muj->mij", J, J)
+            g = np.einsum("mui,mu->mi", J, r)
+            diag = np.maximum(np.einsum("mii->mi", H), 1e-12)
+            step = -np.linalg.solve(H + lam[:, None, None] * diag[:, None, :] * np.eye(k), g[..., None])[..., 0]
+            trial = theta.copy()
+            trial[:, :x.shape[1]] += step[:, :x.shape[1]]
+            if fit_blur:
+                trial[:, -1] = np.clip(trial[:, -1] + step[:, -1], 0.2, 3.0)
+            _, tsse = self.linear(trial[:, :-1], trial[:, -1])
+            better = tsse < sse
+            theta[better], sse[better] = trial[better], tsse[better]
+            lam = np.where(better, lam * 0.3, lam * 10)
+        return theta[:, :-1], theta[:, -1]
 
 
 def _clear_of(camera: CameraModel, xy: np.ndarray, segments_cam_m, clearance_px: float) -> np.ndarray:
@@ -399,10 +630,12 @@ def _clear_of(camera: CameraModel, xy: np.ndarray, segments_cam_m, clearance_px:
 STRENGTH_HI = 2.0
 
 
-def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: int):
+def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: int, crowded=None):
     """Robust line per segment: drop points whose strength is unlike their edge's (below 0.3
     or above 2 x its median: a peak more than twice as strong is another edge's), fit, drop
-    points beyond 3 robust sigmas (at least 0.25 px), refit.
+    points beyond 3 robust sigmas (at least 0.25 px), refit. ``crowded`` (M,) bool marks the
+    points measured beside a sliver: their step is another one (face to sliver, not face to
+    background), so their strengths are judged against their own median.
 
     The upper bound matters near corners: a weak edge's profiles there also cross the edge
     of a brighter neighbouring face, whose peak alone reaches half of the profile's maximum
@@ -410,8 +643,9 @@ def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: 
     the bright top face's edge, 40: on an exactly rendered cube this bent the side face's
     line by 2.5 px at the corner, and the strength weights let those points dominate the fit).
     """
-    med = _median_by_segment(strength, seg, valid, n_seg)
-    keep = valid & (strength >= 0.3 * med[seg]) & (strength <= STRENGTH_HI * med[seg])
+    group = seg if crowded is None else 2 * seg + crowded
+    med = _median_by_segment(strength, group, valid, 2 * n_seg)[group]
+    keep = valid & (strength >= 0.3 * med) & (strength <= STRENGTH_HI * med)
     counts = np.bincount(seg, keep, n_seg)
     normal, off, res, _ = _fit_lines(pts[keep], strength[keep], seg[keep], n_seg)
     res_all = pts[:, 0] * normal[seg, 0] + pts[:, 1] * normal[seg, 1] - off[seg]
