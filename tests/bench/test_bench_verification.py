@@ -221,6 +221,24 @@ def test_a_cube_raised_to_the_cameras_height_is_measured_beside_its_top_sliver(t
         assert mm < 2e-3 and deg < 0.2, (rep.label, mm, deg)
 
 
+@pytest.mark.parametrize("heave_m", [1.4, 1.55, 1.6])
+def test_as_the_top_face_thins_away_a_pose_is_measured_or_a_gap_never_wrong(tmp_path, heave_m):
+    """Raised from 1.4 to 1.6 m the top face turns from cos 0.10 to 0.03: a sliver from ~4 px
+    down to ~1 px. While the two steps can be told apart the pose is measured (within the
+    0.1 % target on the moved axis at 1.4 m); once they merge the frame is a gap. Never an
+    ``ok`` with a wrong frame's error (5 mm, 0.5 deg)."""
+    case = StaticCase("heave", heave_m)
+    for rep in run_verification(VerificationSetup(), tmp_path, SOLVERS, [case]):
+        row = rep.cases[0]
+        if row.status == "ok":
+            mm, deg = row.crosstalk()
+            assert abs(row.error) < 5e-3 and mm < 5e-3 and deg < 0.5, (rep.label, row.error, mm, deg)
+        else:
+            assert heave_m > 1.5 and row.status == "lost" and "a pose needs" in row.reason, (rep.label, row.status)
+        if heave_m == 1.4:
+            assert row.status == "ok" and row.error_percent < 0.1, (rep.label, row.status, row.error)
+
+
 def test_the_stills_blur_before_pixel_integration_unless_asked_not_to(tmp_path):
     assert VerificationSetup().supersample == 2
     assert "2x2 sub-pixels" in VerificationSetup().describe()
