@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.special import ndtr
 
 from .camera import CameraModel
 
@@ -461,10 +462,12 @@ def _two_step_offsets(image, xy, normal, sep, radius_px: float, polarity):
     angle theta is a box of width |cos theta| convolved with one of |sin theta|:
     :func:`_pixel_step`); the pixels themselves are fitted, not an interpolated profile.
     Least squares over ``u`` in
-    ``[-radius - 3, sep + radius + 3]``: first on a grid of ``x1`` (within the radius, the
-    steps ``sep`` apart), the linear ``a, b, c`` solved exactly at each node; then
-    Gauss-Newton on ``x1, x2, s``; then again with ``s`` fixed at the median of all
-    profiles' (one blur per image). ``x1`` is the edge point. Valid where the near step has
+    ``[-radius - 3, sep + radius + 3]``: first on a grid of ``x1`` (every pixel within the
+    radius, the steps ``sep`` apart) and then of ``s`` (refined by a parabola), the linear
+    ``a, b, c`` solved exactly at each node; ``s`` is then the median of all profiles' (one
+    blur per image); then Gauss-Newton on ``x1, x2`` (the levels re-solved at each step);
+    then the blur and the positions once more, finer. ``x1`` is the edge
+    point. Valid where the near step has
     the expected ``polarity`` (when known) and the steps stay at least TWO_STEP_MIN_SEP_PX
     apart within the radius. On an exactly rendered sliver 2-4 px wide
     (tests/vision/test_edges.py) the fitted edge is within 0.01 px at every pixel phase
@@ -483,15 +486,21 @@ def _two_step_offsets(image, xy, normal, sep, radius_px: float, polarity):
     u = np.nan_to_num(u)
     model = _Steps(u, val, w, n)
     best = np.full(M, np.inf)
-    start = np.zeros(M)
+    x1 = np.zeros(M)
     s0 = np.full(M, 0.7)
-    for x1 in np.arange(-np.floor(radius_px), np.floor(radius_px) + 1e-6, 0.25):
-        sse = model.linear(np.column_stack([np.full(M, x1), x1 + dist]), s0)[1]
+    for g in np.arange(-np.floor(radius_px), np.floor(radius_px) + 1e-6, 1.0):
+        sse = model.linear(np.column_stack([np.full(M, g), g + dist]), s0, rough=True)[1]
         better = sse < best
-        best[better], start[better] = sse[better], x1
-    x, blur = model.refine(np.column_stack([start, start + dist]), s0, fit_blur=True)
-    blur = np.full(M, float(np.median(blur)))
-    x, blur = model.refine(x, blur, fit_blur=False)
+        best[better], x1[better] = sse[better], g
+    x = np.column_stack([x1, x1 + dist])
+    # The blur: the SSE at a few blurs, a parabola through the best and its neighbours
+    # (in log blur), then one for all profiles.
+    blur = _common_blur(model, x, np.log(_TWO_STEP_BLURS), rough=True)
+    x = model.refine(x, blur)
+    # Once more, finer, about the fitted positions.
+    c = float(np.log(blur[0]))
+    blur = _common_blur(model, x, c + np.log(1.12) * np.arange(-1, 2))
+    x = model.refine(x, blur, iterations=2)
     coef, _ = model.linear(x, blur)
     b = coef[:, 1]
     x1, x2 = x[:, 0], x[:, 1]
@@ -501,6 +510,20 @@ def _two_step_offsets(image, xy, normal, sep, radius_px: float, polarity):
              & ((pol == 0) | (sign_near == pol)) & (np.abs(b) > 0) & (w.sum(1) >= 8))
     strength = np.abs(b) / (np.sqrt(blur**2 + 1 / 12) * np.sqrt(2 * np.pi))
     return flip * np.nan_to_num(x1), np.maximum(strength, 1e-3), np.where(pol != 0, pol, sign_near), valid
+
+
+def _common_blur(model, x, log_nodes, rough: bool = False) -> np.ndarray:
+    """The blur (M,) shared by all profiles: each profile's SSE at blurs ``exp(log_nodes)``
+    (evenly spaced), a parabola through its best node and the neighbours, the median."""
+    M = len(x)
+    sse = np.array([model.linear(x, np.full(M, np.exp(g)), rough)[1] for g in log_nodes])  # (nodes, M)
+    j = np.clip(np.argmin(sse, axis=0), 1, len(log_nodes) - 2)
+    rows = np.arange(M)
+    lo, mid, hi = sse[j - 1, rows], sse[j, rows], sse[j + 1, rows]
+    h = log_nodes[1] - log_nodes[0]
+    curv = lo - 2 * mid + hi
+    shift = np.where(curv > 0, 0.5 * h * (lo - hi) / np.maximum(curv, 1e-12), 0.0)
+    return np.full(M, float(np.exp(np.median(log_nodes[j] + np.clip(shift, -h, h)))))
 
 
 def _strip_pixels(image, xy, n, behind_px: float, ahead_px: np.ndarray, half_along_px: float):
@@ -528,18 +551,14 @@ def _strip_pixels(image, xy, n, behind_px: float, ahead_px: np.ndarray, half_alo
     return uu, np.where(keep, vals, 0.0)
 
 
-_SQRT2 = np.sqrt(2.0)
+#: Blurs (px) tried for the two-step fit's common blur.
+_TWO_STEP_BLURS = tuple(0.45 * 1.4 ** np.arange(5))  # 0.45 .. 1.73, evenly in log
 _INV_SQRT2PI = 1.0 / np.sqrt(2 * np.pi)
 
 
-def _phi(z):
-    """Normal distribution function, vectorised (Numerical Recipes' erfc, relative error < 1.2e-7)."""
-    x = np.abs(z) / _SQRT2
-    t = 1.0 / (1.0 + 0.5 * x)
-    poly = (-x * x - 1.26551223 + t * (1.00002368 + t * (0.37409196 + t * (0.09678418 + t * (-0.18628806
-            + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
-    half_erfc = 0.5 * t * np.exp(poly)
-    return np.where(z >= 0, 1.0 - half_erfc, half_erfc)
+def _trapezoid(fa, fb):
+    """Break points and signs of a box of width fa convolved with one of width fb."""
+    return (((fa + fb) / 2, 1.0), ((fa - fb) / 2, -1.0), ((fb - fa) / 2, -1.0), (-(fa + fb) / 2, 1.0))
 
 
 def _pixel_step(d, s, fa, fb):
@@ -549,10 +568,20 @@ def _pixel_step(d, s, fa, fb):
     the normal distribution function, ``H(z) = ((z^2 + 1) Phi(z) + z phi(z)) / 2``, taken
     at the trapezoid's four break points."""
     out = 0.0
-    for c, e in (((fa + fb) / 2, 1.0), ((fa - fb) / 2, -1.0), ((fb - fa) / 2, -1.0), (-(fa + fb) / 2, 1.0)):
+    for c, e in _trapezoid(fa, fb):
         z = (d + c) / s
-        out = out + e * 0.5 * ((z * z + 1) * _phi(z) + z * np.exp(-0.5 * z * z) * _INV_SQRT2PI)
+        out = out + e * 0.5 * ((z * z + 1) * ndtr(z) + z * np.exp(-0.5 * z * z) * _INV_SQRT2PI)
     return out * s * s / (fa * fb)
+
+
+def _pixel_step_slope(d, s, fa, fb):
+    """d/dd of :func:`_pixel_step`: the first antiderivative ``G(z) = z Phi(z) + phi(z)`` at
+    the same break points."""
+    out = 0.0
+    for c, e in _trapezoid(fa, fb):
+        z = (d + c) / s
+        out = out + e * (z * ndtr(z) + np.exp(-0.5 * z * z) * _INV_SQRT2PI)
+    return out * s / (fa * fb)
 
 
 class _Steps:
@@ -566,53 +595,50 @@ class _Steps:
         self.fa = np.abs(normal[:, 0:1]).clip(0.05, 1.0)
         self.fb = np.abs(normal[:, 1:2]).clip(0.05, 1.0)
 
-    def _basis(self, x, s):
-        cols = [np.ones_like(self.u)] + [_pixel_step(self.u - x[:, j:j + 1], s[:, None], self.fa, self.fb)
-                                        for j in range(x.shape[1])]
-        return np.stack(cols, axis=2) * self.sq[..., None]
+    def _levels(self, B):
+        """Least-squares levels (M, k) for the weighted basis B (M, K, k), and the residuals."""
+        Bt = B.transpose(0, 2, 1)
+        A = Bt @ B + 1e-9 * np.eye(B.shape[2])
+        coef = np.linalg.solve(A, Bt @ self.y[..., None])[..., 0]
+        return coef, self.y - (B @ coef[..., None])[..., 0]
 
-    def _solve(self, x, s):
-        B = self._basis(x, s)
-        k = B.shape[2]
-        A = np.einsum("mui,muj->mij", B, B) + 1e-9 * np.eye(k)
-        coef = np.linalg.solve(A, np.einsum("mui,mu->mi", B, self.y)[..., None])[..., 0]
-        return coef, self.y - np.einsum("mui,mi->mu", B, coef)
+    def _basis(self, x, s, rough: bool = False):
+        if rough:  # the pixel's footprint as a Gaussian of the same variance: 8 x cheaper
+            s_eff = np.sqrt(s[:, None] ** 2 + (self.fa**2 + self.fb**2) / 12)
+            steps = [ndtr((self.u - x[:, j:j + 1]) / s_eff) for j in range(x.shape[1])]
+        else:
+            steps = [_pixel_step(self.u - x[:, j:j + 1], s[:, None], self.fa, self.fb) for j in range(x.shape[1])]
+        return np.stack([np.ones_like(self.u)] + steps, axis=2) * self.sq[..., None]
 
-    def linear(self, x, s):
-        """The least-squares levels (M, 1 + k) for positions x (M, k) and blur s (M,), and the SSE."""
-        coef, r = self._solve(x, s)
+    def linear(self, x, s, rough: bool = False):
+        """The least-squares levels (M, 1 + k) for positions x (M, k) and blur s (M,), and the
+        SSE; ``rough``: with the pixel's footprint approximated (for the grid searches)."""
+        coef, r = self._levels(self._basis(x, s, rough))
         return coef, (r * r).sum(1)
 
-    def refine(self, x, s, fit_blur: bool, iterations: int = 10, h: float = 1e-4):
-        """Levenberg-Marquardt on the positions (and the blur) with the levels solved exactly
-        at every step (variable projection; Jacobian by central differences)."""
-        theta = np.column_stack([x, s])
-        k = x.shape[1] + (1 if fit_blur else 0)
-        lam = np.full(len(theta), 1e-3)
-        _, sse = self.linear(theta[:, :-1], theta[:, -1])
+    def refine(self, x, s, iterations: int = 4, max_step_px: float = 0.5):
+        """Gauss-Newton on the positions, the levels re-solved at every step (Kaufman's
+        approximation of variable projection: the levels' own change is left out of the
+        Jacobian); a row whose step does not lower its SSE keeps its positions and takes
+        half the step next time."""
+        x = x.copy()
+        coef, r = self._levels(self._basis(x, s))
+        sse = (r * r).sum(1)
+        scale = np.ones(len(x))
         for _ in range(iterations):
-            cols = []
-            for j in range(k):
-                j = j if j < x.shape[1] else theta.shape[1] - 1
-                up, dn = theta.copy(), theta.copy()
-                up[:, j] += h
-                dn[:, j] -= h
-                cols.append((self._solve(up[:, :-1], up[:, -1])[1] - self._solve(dn[:, :-1], dn[:, -1])[1]) / (2 * h))
-            J = np.stack(cols, axis=2)
-            r = self._solve(theta[:, :-1], theta[:, -1])[1]
-            H = np.einsum("mui,muj->mij", J, J)
-            g = np.einsum("mui,mu->mi", J, r)
-            diag = np.maximum(np.einsum("mii->mi", H), 1e-12)
-            step = -np.linalg.solve(H + lam[:, None, None] * diag[:, None, :] * np.eye(k), g[..., None])[..., 0]
-            trial = theta.copy()
-            trial[:, :x.shape[1]] += step[:, :x.shape[1]]
-            if fit_blur:
-                trial[:, -1] = np.clip(trial[:, -1] + step[:, -1], 0.2, 3.0)
-            _, tsse = self.linear(trial[:, :-1], trial[:, -1])
+            # d(residual)/d(x_j) = +b_j E'(u - x_j): the model falls as a step moves away.
+            J = np.stack([coef[:, j + 1:j + 2] * _pixel_step_slope(self.u - x[:, j:j + 1], s[:, None], self.fa,
+                                                                   self.fb) * self.sq
+                          for j in range(x.shape[1])], axis=2)
+            Jt = J.transpose(0, 2, 1)
+            step = -np.linalg.solve(Jt @ J + 1e-9 * np.eye(x.shape[1]), Jt @ r[..., None])[..., 0]
+            trial = x + scale[:, None] * np.clip(step, -max_step_px, max_step_px)
+            tcoef, tr = self._levels(self._basis(trial, s))
+            tsse = (tr * tr).sum(1)
             better = tsse < sse
-            theta[better], sse[better] = trial[better], tsse[better]
-            lam = np.where(better, lam * 0.3, lam * 10)
-        return theta[:, :-1], theta[:, -1]
+            x[better], coef[better], r[better], sse[better] = trial[better], tcoef[better], tr[better], tsse[better]
+            scale = np.where(better, 1.0, 0.5 * scale)
+        return x
 
 
 def _clear_of(camera: CameraModel, xy: np.ndarray, segments_cam_m, clearance_px: float) -> np.ndarray:
