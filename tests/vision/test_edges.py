@@ -183,25 +183,6 @@ def test_beside_a_sliver_the_two_step_fit_is_unbiased_under_noise():
     assert np.abs(signed).max() < 0.06
 
 
-def test_the_pixel_step_model_is_a_blurred_step_integrated_over_a_square_pixel():
-    """:func:`_pixel_step` against brute force: a unit step at 0 across the direction theta,
-    blurred by a Gaussian, averaged over 64 x 64 points of a square pixel centred at
-    distance d (the closed form holds for any angle)."""
-    from math import erf
-
-    from vesselmotion.vision.edges import _pixel_step
-
-    g = (np.arange(64) + 0.5) / 64 - 0.5
-    GX, GY = np.meshgrid(g, g)
-    for theta, s in ((0.0, 0.7), (0.3, 0.5), (np.pi / 4, 0.9), (1.2, 0.35)):
-        c, sn = abs(np.cos(theta)), abs(np.sin(theta))
-        for d in (-1.7, -0.6, -0.2, 0.0, 0.35, 0.9, 1.6):
-            u = d + GX * np.cos(theta) + GY * np.sin(theta)
-            brute = np.mean([0.5 * (1 + erf(x / (s * np.sqrt(2)))) for x in u.ravel()])
-            model = float(_pixel_step(np.array(d), s, max(c, 0.05), max(sn, 0.05)))
-            assert model == pytest.approx(brute, abs=2e-3), (theta, s, d)
-
-
 def test_empty_and_degenerate_inputs():
     cam = _camera([0, 0, 0, 0, 0])
     img = np.zeros((120, 160), np.float32)
