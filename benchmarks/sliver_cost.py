@@ -44,9 +44,9 @@ def main() -> None:
     configs = {"corner solve": TrackerConfig(solver=solver),
                "edge refinement": TrackerConfig(solver=solver, model_refine=True)}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, pose in POSES.items():
+        for k, (name, pose) in enumerate(POSES.items()):
             P = np.repeat(np.array([pose]), args.frames, axis=0)
-            folder = Path(tmp) / f"pose{len(name)}"
+            folder = Path(tmp) / f"pose{k}"
             render_static(scene, P, folder, RenderOptions(seed=setup.seed, supersample=setup.supersample))
             images = [cv2.imread(str(folder / f"image_{k:04d}.png"), cv2.IMREAD_GRAYSCALE) for k in range(args.frames)]
             seed = _operator_seeds(scene, P[:1], setup.seed)[0]

@@ -396,15 +396,17 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     if seg.size == 0:
         return out
     crowded = np.zeros(seg.size, bool) if sep is None else np.isfinite(sep)
-    if crowded.all():
-        offset = np.zeros(seg.size)
-        strength, sign, valid = np.zeros(seg.size), np.zeros(seg.size), np.zeros(seg.size, bool)
-    else:
-        offset, strength, sign, valid = _profile_peaks(image, xy, normal, search.radius_px, pol_e[seg])
-    if crowded.any():
-        c = np.flatnonzero(crowded)
-        offset[c], strength[c], sign[c], valid[c] = two_step_offsets(image, xy[c], normal[c], sep[c],
-                                                                     search.radius_px, pol_e[seg[c]])
+    offset, strength, sign = np.zeros(seg.size), np.zeros(seg.size), np.zeros(seg.size)
+    valid = np.zeros(seg.size, bool)
+    # Each sample is measured once: by the centroid, or beside a sliver by the two-step fit.
+    for idx, measure in ((np.flatnonzero(~crowded), None), (np.flatnonzero(crowded), two_step_offsets)):
+        if idx.size == 0:
+            continue
+        if measure is None:
+            found = _profile_peaks(image, xy[idx], normal[idx], search.radius_px, pol_e[seg[idx]])
+        else:
+            found = measure(image, xy[idx], normal[idx], sep[idx], search.radius_px, pol_e[seg[idx]])
+        offset[idx], strength[idx], sign[idx], valid[idx] = found
     und = camera.undistorted_pixels(xy + normal * offset[:, None])
     return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points, crowded)
 

@@ -19,7 +19,7 @@ from scipy.special import ndtr
 
 from .camera import CameraModel
 
-__all__ = ["MAX_ANGLE_DEG", "MIN_SEP_PX", "crowding_separation", "two_step_offsets", "pixel_step", "clear_of"]
+__all__ = ["MAX_ANGLE_DEG", "MIN_SEP_PX", "crowding_separation", "two_step_offsets", "pixel_step"]
 
 #: Beside a sliver: the crowding edge must run within this angle of the measured one for a
 #: two-step fit, and lie at least MIN_SEP_PX from it (closer, the steps merge).
@@ -33,11 +33,11 @@ def crowding_separation(camera: CameraModel, xy: np.ndarray, normal: np.ndarray,
     else the signed distance (px, along its normal) to the nearest crowding segment that runs
     nearly parallel to it (within MAX_ANGLE_DEG) at least MIN_SEP_PX away; +inf where there
     is none (the sample is to be skipped)."""
-    clear = clear_of(camera, xy, segments_cam_m, clearance_px)
+    ends = _chords_px(camera, segments_cam_m)
+    clear = _clear_of_chords(xy, ends, clearance_px)
     out = np.full(len(xy), np.nan)
     if clear.all():
         return out
-    ends = camera.project(np.asarray(segments_cam_m, dtype=float).reshape(-1, 3)).reshape(-1, 2, 2)
     a, d = ends[:, 0], ends[:, 1] - ends[:, 0]
     length = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
     m = np.stack([-d[:, 1], d[:, 0]], axis=1) / length[:, None]  # unit normals of the crowding chords
@@ -101,11 +101,11 @@ def two_step_offsets(image, xy, normal, sep, radius_px: float, polarity):
     u = np.nan_to_num(u)
     model = _Steps(u, val, w, n)
     x = _grid_start(model, dist, radius_px)
-    blur = _common_blur(model, x, np.log(_BLURS), rough=True)
+    M = len(xy)
+    blur = np.full(M, _common_blur(model, x, np.log(_BLURS), rough=True))
     x = model.refine(x, blur)
     # Once more, finer, about the fitted positions.
-    c = float(np.log(blur[0]))
-    blur = _common_blur(model, x, c + np.log(1.12) * np.arange(-1, 2))
+    blur = np.full(M, _common_blur(model, x, np.log(blur[0]) + np.log(1.12) * np.arange(-1, 2)))
     x = model.refine(x, blur, iterations=2)
     coef, _ = model.linear(x, blur)
     b = coef[:, 1]
@@ -130,8 +130,8 @@ def _grid_start(model, dist: np.ndarray, radius_px: float) -> np.ndarray:
     return np.column_stack([x1, x1 + dist])
 
 
-def _common_blur(model, x, log_nodes, rough: bool = False) -> np.ndarray:
-    """The blur (M,) shared by all profiles: each profile's SSE at blurs ``exp(log_nodes)``
+def _common_blur(model, x, log_nodes, rough: bool = False) -> float:
+    """The blur (px) shared by all profiles: each profile's SSE at blurs ``exp(log_nodes)``
     (evenly spaced), a parabola through its best node and the neighbours, the median."""
     M = len(x)
     sse = np.array([model.linear(x, np.full(M, np.exp(g)), rough)[1] for g in log_nodes])  # (nodes, M)
@@ -141,7 +141,7 @@ def _common_blur(model, x, log_nodes, rough: bool = False) -> np.ndarray:
     h = log_nodes[1] - log_nodes[0]
     curv = lo - 2 * mid + hi
     shift = np.where(curv > 0, 0.5 * h * (lo - hi) / np.maximum(curv, 1e-12), 0.0)
-    return np.full(M, float(np.exp(np.median(log_nodes[j] + np.clip(shift, -h, h)))))
+    return float(np.exp(np.median(log_nodes[j] + np.clip(shift, -h, h))))
 
 
 def _strip_pixels(image, xy, n, behind_px: float, ahead_px: np.ndarray, half_along_px: float):
@@ -259,10 +259,14 @@ class _Steps:
         return x
 
 
-def clear_of(camera: CameraModel, xy: np.ndarray, segments_cam_m, clearance_px: float) -> np.ndarray:
-    """(M,) bool: the points ``xy`` (raw px) lie at least ``clearance_px`` from every segment
-    (camera axes, metres; projected end to end, a straight chord in the raw image)."""
-    ends = camera.project(np.asarray(segments_cam_m, dtype=float).reshape(-1, 3)).reshape(-1, 2, 2)
+def _chords_px(camera: CameraModel, segments_cam_m) -> np.ndarray:
+    """The segments' projected end points (C, 2, 2), raw px."""
+    return camera.project(np.asarray(segments_cam_m, dtype=float).reshape(-1, 3)).reshape(-1, 2, 2)
+
+
+def _clear_of_chords(xy: np.ndarray, ends: np.ndarray, clearance_px: float) -> np.ndarray:
+    """(M,) bool: the points ``xy`` (raw px) lie at least ``clearance_px`` from every chord
+    ``ends`` (C, 2, 2) raw px."""
     a, d = ends[:, 0], ends[:, 1] - ends[:, 0]
     rel = xy[:, None, :] - a[None]
     t = np.clip((rel * d[None]).sum(2) / np.maximum((d * d).sum(1), 1e-12)[None], 0.0, 1.0)
