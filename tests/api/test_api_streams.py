@@ -128,9 +128,13 @@ def test_a_stream_is_started_measured_fed_live_stopped_and_resumed(settings, ids
         assert health["latency_p50_ms"] < 150 and health["reconnects"] == 0
 
         # A client connecting now gets the last minute first, then live samples.
-        events = sse_events(f"{base}/api/v1/berths/{ids.berth}/live",
-                            lambda ev: sum(e == "sample" for e, _ in ev) >= 80 and ev[-1][0] == "sample",
-                            headers=api.headers)
+        def window_then_live(ev):
+            # Stop on live samples after the window, not on a count the window alone can
+            # reach (on a loaded machine more than 3 s of rows are stored by the time we connect).
+            seen = [e for e, _ in ev]
+            return "window_end" in seen and seen[seen.index("window_end") + 1:].count("sample") >= 30
+
+        events = sse_events(f"{base}/api/v1/berths/{ids.berth}/live", window_then_live, headers=api.headers)
         kinds = [e for e, _ in events]
         end = kinds.index("window_end")
         window = [d for e, d in events[:end] if e == "sample"]
