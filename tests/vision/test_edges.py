@@ -279,3 +279,56 @@ def test_corner_trims_grow_at_acute_corners_only():
     ts = corner_trims(short, px(short), 2.5, 3.0, keep_px=6.0)
     assert 12 - ts[0].sum() == pytest.approx(6.0, abs=1e-6)
     assert np.allclose(corner_trims(seg, px(seg), 2.5, 0.0), 2.5)  # clearance 0: the plain trim
+
+
+def _wedge_corner(a_len_px: float):
+    """Two side faces (100 and 92 DN) meeting on edge P-Q (``a_len_px`` long, weak: 8 DN),
+    against a floor (80); at Q the narrower face's silhouette Q-T leaves A at 32 deg, as on
+    the static bench's cube pitched by 45 deg. Exact area coverage, blur 0.7 px."""
+    cam = _camera([0, 0, 0, 0, 0])
+    Q = np.array([60.0, 57.0])
+    P = Q - [0.0, a_len_px]
+    T = Q + 40 * np.array([np.sin(np.radians(32)), -np.cos(np.radians(32))])
+    R, S = np.array([30.0, 67.0]), P + [-30.0, 5.0]
+    f1 = _render_polygon(cam, _px_to_norm(cam, [S, P, Q, R]), fg=1.0, bg=0.0)
+    f2 = _render_polygon(cam, _px_to_norm(cam, [P, Q, T]), fg=1.0, bg=0.0)
+    img = cv2.GaussianBlur((80.0 * (1 - f1 - f2) + 100.0 * f1 + 92.0 * f2).astype(np.float32), (0, 0), 0.7)
+    pairs = [(P, Q), (Q, T), (Q, R), (P, T), (S, P)]
+    return cam, img, pairs, np.array([_segment_cam(*_px_to_norm(cam, [a, b])) for a, b in pairs])
+
+
+def test_near_an_acute_corner_the_centroid_window_is_narrowed_clear_of_the_other_edge():
+    """A 17 px edge cannot afford the 4.8 px trim (3 px / tan 32 deg) at its acute corner and
+    keep 12 px to fit, so samples stay where the silhouette crosses their profiles 1.6-4.4 px
+    away. With the full +-3 px window that step pulls them (the line's end 1.4 px off); with
+    the window narrowed to end 2 px short of the silhouette the line is within 0.1 px, and
+    the lines of the longer edges at that corner improve too."""
+    cam, img, pairs, seg = _wedge_corner(17.0)
+    full = measure_edges(img, cam, seg, EdgeSearch(radius_px=4.0, corner_gap_px=0.0), None)
+    narrowed = measure_edges(img, cam, seg, EdgeSearch(radius_px=4.0), None)
+
+    def end_errors(ln, pair):
+        return [abs(ln.normal @ p - ln.offset) for p in pair]
+
+    assert max(end_errors(full[0], pairs[0])) > 0.5
+    assert max(end_errors(narrowed[0], pairs[0])) < 0.1
+    # 9 samples 2.5-14.5 px from P; the two within 4.8 px of Q (the silhouette < 3 px away
+    # along the profile: no room for a 1 px window) are skipped.
+    assert narrowed[0].n_points == 7
+    for ln_full, ln, pair in zip(full[1:], narrowed[1:], pairs[1:]):
+        assert max(end_errors(ln, pair)) <= max(end_errors(ln_full, pair)) + 1e-3
+        assert max(end_errors(ln, pair)) < 0.07
+
+
+def test_an_edge_that_loses_samples_to_an_acute_corner_is_fitted_from_fewer():
+    """14 and 15 px long: 7 samples, 2 of them where the two edges' blurred steps merge (no
+    room for a 1 px window). They are skipped, and the edge, left with 5, is still measured
+    (a small target's scale rests on its short edges): within 0.12 px at both ends, where the
+    full window left it 1.3-1.6 px off at the corner."""
+    for length in (14.0, 15.0):
+        cam, img, pairs, seg = _wedge_corner(length)
+        full = measure_edges(img, cam, seg, EdgeSearch(radius_px=4.0, corner_gap_px=0.0), None)[0]
+        ln = measure_edges(img, cam, seg, EdgeSearch(radius_px=4.0), None)[0]
+        assert ln is not None and ln.n_points == 5
+        assert max(abs(ln.normal @ p - ln.offset) for p in pairs[0]) < 0.12
+        assert max(abs(full.normal @ p - full.offset) for p in pairs[0]) > 1.0

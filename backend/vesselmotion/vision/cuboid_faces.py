@@ -213,10 +213,11 @@ def _measure_faces(grey, camera: CameraModel, polygons, config: FaceConfig) -> l
     xyn = camera.normalized_from_pixels(ends.reshape(-1, 2))
     # A 3-D segment between points on the two end rays projects onto the same image line.
     rays = np.column_stack([xyn, np.ones(len(xyn))]).reshape(-1, 2, 3)
-    # No extra trim at acute corners: a thin face seen edge-on would keep too few points,
-    # and these faces only have to name the corners; the tracker then measures the model.
+    # No extra trim or narrowed windows at acute corners: a thin face seen edge-on would keep
+    # too few points, and these faces only have to name the corners; the tracker then
+    # measures the model.
     search = EdgeSearch(radius_px=config.edge_search_px, spacing_px=1.0, trim_px=2.0, min_points=4,
-                        corner_clearance_px=0.0)
+                        corner_clearance_px=0.0, corner_gap_px=0.0)
     lines = measure_edges(grey, camera, rays, search)
     faces = []
     for q, (sides, adjacent) in enumerate(quads):

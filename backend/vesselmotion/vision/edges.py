@@ -5,7 +5,8 @@ Why not ``cornerSubPix``: it is made for chessboard saddle points and is biased 
 model edge is sampled along its predicted image position; at each sample the intensity
 profile across the edge is searched for the gradient peak nearest the prediction, whose
 sub-pixel position is the gradient's centroid under a Gaussian window centred on that
-position itself (:func:`_centroid_offsets`, free of pixel-locking bias);
+position itself (:func:`_centroid_offsets`, free of pixel-locking bias), narrowed near
+an acute corner so that the other edge's step stays outside it (``EdgeSearch.corner_gap_px``);
 the edge points are undistorted and a straight line is fitted to them by weighted total
 least squares (weights = gradient strength); corners are intersections of their edges'
 lines. Lens distortion curves straight edges in the raw image, which is why the fit is done
@@ -63,6 +64,25 @@ class EdgeSearch:
         Where two measured edges meet at an acute angle theta, the end is trimmed to
         ``corner_clearance_px / tan(theta)`` (:func:`corner_trims`); 0 turns this off. 3 px
         was best of 2, 3 and 4 on the benchmark clip and on the static tests.
+    corner_gap_px : float
+        Near an acute corner the other edge crosses a sample's profile ``t tan theta`` px
+        away (a sample ``t`` px from the corner, the edges ``theta`` apart), and its blurred
+        step inside the centroid window pulls the point towards it. The trim keeps the
+        nearest samples out where the edge can afford it; for the rest the window is
+        narrowed, symmetrically (so that it stays unbiased), to end ``corner_gap_px`` short
+        of the other edge (~2.5 blur sigmas), its sigma in proportion (half-width / 2.5 as
+        the full window's 3 / 1.2), and the coarse peak is looked for within it. Closer in,
+        where it would be narrower than ``min_window_px``, the two blurred steps merge and
+        the sample is skipped; its edge is then fitted from as few as
+        ``CORNERED_MIN_POINTS`` (a small cube's scale rests on its short edges). Measured on
+        the static bench's pitch +45 deg cube (mean of 100 noisy frames, at the true pose): a
+        17 px edge between two side faces, too short for its trim, whose end meets the
+        floor's silhouette at 32 deg, had its points 2.9, 4.4 and 6.0 px from that corner
+        off by 0.58, 0.42 and 0.18 px with the full window; on an exact render of that
+        corner its line's end was 1.4 px off with the full window, 0.08 px narrowed. 0 turns
+        the narrowing off.
+    min_window_px : float
+        Narrowest centroid half-width (px) a sample is measured with.
     crowding_clearance_px : float
         Samples closer than this (raw pixels) to an image edge the model does not measure
         (the ``crowding`` edges of a face seen nearly edge-on,
@@ -85,6 +105,8 @@ class EdgeSearch:
     min_points: int = 6
     max_samples: int = 120
     corner_clearance_px: float = 3.0
+    corner_gap_px: float = 2.0
+    min_window_px: float = 1.0
     crowding_clearance_px: float = 5.0
     crowding_fit: bool = True
 
@@ -141,15 +163,19 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
         Unit normals of the projected segment at each sample (raw image).
     seg : ndarray (M,) of int
         Index of the segment each sample belongs to.
+    corner_px : ndarray (M,)
+        Distance along the sample's profile to the other edge of the nearest acute corner
+        (``t tan theta``, t px from the corner), pixels; inf where neither end has one.
     """
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     if ends.shape[0] == 0:
-        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int)
+        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int), np.empty(0)
     # One projection for the segment ends first (their image lengths set the sampling).
     ends_px = camera.project(ends.reshape(-1, 3)).reshape(-1, 2, 2)
     length = np.linalg.norm(ends_px[:, 1] - ends_px[:, 0], axis=1)
-    fracs, segs = [], []
-    trims = corner_trims(ends, ends_px, trim_px, corner_clearance_px, keep_px)
+    fracs, segs, along = [], [], []
+    tan = acute_corner_tan(ends, ends_px)
+    trims = corner_trims(ends, ends_px, trim_px, corner_clearance_px, keep_px, tan)
     for i, L in enumerate(length):
         t0, t1 = trims[i]
         usable = L - t0 - t1
@@ -160,10 +186,15 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
         along_px = t0 + 0.5 * (usable - (n - 1) * step) + np.arange(n) * step
         fracs.append(along_px / L)
         segs.append(np.full(n, i))
+        along.append(along_px)
     if not fracs:
-        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int)
+        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int), np.empty(0)
     f = np.concatenate(fracs)
     seg = np.concatenate(segs)
+    a_px = np.concatenate(along)
+    with np.errstate(invalid="ignore"):  # 0 x inf: a sample on an end that meets no corner
+        corner = np.fmin(np.where(np.isfinite(tan[seg, 0]), a_px * tan[seg, 0], np.inf),
+                         np.where(np.isfinite(tan[seg, 1]), (length[seg] - a_px) * tan[seg, 1], np.inf))
     eps = 1e-3
     a, b = ends[seg, 0], ends[seg, 1] - ends[seg, 0]
     P = np.concatenate([a + f[:, None] * b,
@@ -174,11 +205,31 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     d = proj[1] - proj[2]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     normal = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    return xy, normal, seg
+    return xy, normal, seg, corner
+
+
+def acute_corner_tan(ends_cam_m: np.ndarray, ends_px: np.ndarray) -> np.ndarray:
+    """Per edge end (E, 2): tan of the angle in the image to the most acute other edge that
+    shares that end's 3-D point; inf where none meets it at less than 90 deg."""
+    ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
+    E = ends.shape[0]
+    px = np.asarray(ends_px, dtype=float).reshape(E, 2, 2)
+    pts = ends.reshape(-1, 3)  # end k of edge e is row 2e + k
+    if E < 2:
+        return np.full((E, 2), np.inf)
+    tol = 1e-9 * max(float(np.abs(pts).max()), 1.0)
+    shared = np.abs(pts[:, None, :] - pts[None, :, :]).max(axis=2) <= tol
+    edge = np.repeat(np.arange(E), 2)
+    shared &= edge[:, None] != edge[None, :]
+    leave = (px[:, ::-1] - px).reshape(-1, 2)  # from each end towards the edge's other end
+    leave /= np.maximum(np.linalg.norm(leave, axis=1, keepdims=True), 1e-9)
+    cos = np.where(shared, leave @ leave.T, -1.0).max(axis=1)
+    tan = np.sqrt(np.maximum(1 - cos * cos, 1e-12)) / np.maximum(cos, 1e-12)
+    return np.where(cos > 1e-6, tan, np.inf).reshape(E, 2)
 
 
 def corner_trims(ends_cam_m: np.ndarray, ends_px: np.ndarray, trim_px: float, clearance_px: float,
-                 keep_px: float = 0.0) -> np.ndarray:
+                 keep_px: float = 0.0, tan=None) -> np.ndarray:
     """Per edge end (E, 2), the length (px) not sampled: ``trim_px``, and more where another
     of the edges meets this one at that end at an acute angle in the image.
 
@@ -189,7 +240,7 @@ def corner_trims(ends_cam_m: np.ndarray, ends_px: np.ndarray, trim_px: float, cl
     ``clearance_px / tan theta``, at most a third of the edge, and never so much that less
     than ``keep_px`` of it is left (a small, far face still needs enough points for its
     lines). Ends are shared when their 3-D points coincide; ``ends_px`` (E, 2, 2) are their
-    projections.
+    projections; ``tan`` (E, 2), optional: :func:`acute_corner_tan` of them, if at hand.
     """
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
@@ -198,16 +249,8 @@ def corner_trims(ends_cam_m: np.ndarray, ends_px: np.ndarray, trim_px: float, cl
         return out
     px = np.asarray(ends_px, dtype=float).reshape(E, 2, 2)
     length = np.linalg.norm(px[:, 1] - px[:, 0], axis=1)
-    pts = ends.reshape(-1, 3)  # end k of edge e is row 2e + k
-    tol = 1e-9 * max(float(np.abs(pts).max()), 1.0)
-    shared = np.abs(pts[:, None, :] - pts[None, :, :]).max(axis=2) <= tol
-    edge = np.repeat(np.arange(E), 2)
-    shared &= edge[:, None] != edge[None, :]
-    leave = (px[:, ::-1] - px).reshape(-1, 2)  # from each end towards the edge's other end
-    leave /= np.maximum(np.linalg.norm(leave, axis=1, keepdims=True), 1e-9)
-    cos = np.where(shared, leave @ leave.T, -1.0).max(axis=1)  # the most acute neighbour
-    tan = np.sqrt(np.maximum(1 - cos * cos, 1e-12)) / np.maximum(cos, 1e-12)
-    want = np.where(cos > 1e-6, np.minimum(clearance_px / tan, np.repeat(length, 2) / 3), 0.0)
+    tan = (acute_corner_tan(ends, px) if tan is None else np.asarray(tan)).reshape(-1)
+    want = np.where(np.isfinite(tan), np.minimum(clearance_px / tan, np.repeat(length, 2) / 3), 0.0)
     out = np.maximum(out, want.reshape(E, 2))
     # The extra trim gives way on edges too short to afford it, half from each end.
     extra = out - trim_px
@@ -217,11 +260,12 @@ def corner_trims(ends_cam_m: np.ndarray, ends_px: np.ndarray, trim_px: float, cl
 
 
 def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius_px: float,
-                   polarity: np.ndarray):
+                   polarity: np.ndarray, half=None):
     """Sub-pixel gradient peak along each profile (coarse peak, then centroid).
 
     Returns (offset_px (M,), strength (M,), sign (M,), valid (M,)). ``polarity`` (M,) is
-    +1/-1 where the edge's sign is known, 0 where any sign is accepted.
+    +1/-1 where the edge's sign is known, 0 where any sign is accepted. ``half`` (M,),
+    optional: each sample's centroid half-width (:func:`_centroid_offsets`).
     """
     r = int(np.ceil(radius_px)) + 2  # +1 for the gradient, +1 for the peak test
     k = np.arange(-r, r + 1, dtype=np.float32)
@@ -236,6 +280,12 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     inner = int(np.floor(radius_px))
     lo, hi = centre - inner, centre + inner
     window = gs[:, lo:hi + 1]
+    dist = np.abs(np.arange(window.shape[1]) - inner)
+    if half is not None:
+        # Near an acute corner the other edge's peak lies further out: there the search
+        # stops where the centroid's narrowed window does.
+        h = np.asarray(half)
+        window = np.where(dist[None, :] <= np.where(h < CENTROID_HALF_PX, h, np.inf)[:, None], window, 0)
     # Among strong local maxima take the one nearest the prediction: a neighbouring parallel
     # edge (a narrow face seen obliquely) must not win over the right one.
     left = gs[:, lo - 1:hi]
@@ -243,7 +293,6 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     is_max = (window >= left) & (window > right)
     strong = window >= 0.5 * window.max(axis=1, keepdims=True)
     cand = is_max & strong & (window > 0)
-    dist = np.abs(np.arange(window.shape[1]) - inner)
     score = np.where(cand, dist[None, :], 10**6)
     j = np.argmin(score, axis=1)
     rows = np.arange(len(j))
@@ -251,7 +300,7 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     jj = j + lo
     sign = np.where(sign_known, polarity, np.sign(g[rows, jj]))
     coarse = (jj - centre).astype(np.float32)
-    offset = _centroid_offsets(image, xy, normal, coarse, sign)
+    offset = _centroid_offsets(image, xy, normal, coarse, sign, half)
     return offset.astype(float), np.maximum(gs[rows, jj], 1e-3).astype(float), sign, valid
 
 
@@ -276,7 +325,7 @@ _INV2 = np.float32(-0.5 / CENTROID_WINDOW_SIGMA_PX**2)
 _WINDOW0 = (np.exp(_KK * _KK * _INV2) * (np.abs(_KK) <= CENTROID_HALF_PX)).astype(np.float32)
 
 
-def _centroid_offsets(image, xy, normal, coarse, sign):
+def _centroid_offsets(image, xy, normal, coarse, sign, half=None):
     """Edge positions (px along the normal): gradient centroids under a window centred on them.
 
     Why this estimator. A centroid over a window fixed around the coarse (whole-pixel) peak,
@@ -298,6 +347,9 @@ def _centroid_offsets(image, xy, normal, coarse, sign):
     coarse peak (the nearest strong maximum), so that a neighbouring edge cannot drag it away.
     On the benchmark clips this lowered the RMSE by 1-7 % at crf 20 and by 18 % on the
     laboratory-quality recording (crf 16).
+
+    ``half`` (M,), optional: per-sample half-widths <= CENTROID_HALF_PX (narrower near an
+    acute corner, :class:`EdgeSearch` ``corner_gap_px``), the window's sigma scaled with them.
     """
     c0 = coarse.astype(np.float32)
     base = xy + normal * c0[:, None]
@@ -316,18 +368,24 @@ def _centroid_offsets(image, xy, normal, coarse, sign):
     if opposite.any():
         g[opposite] = np.maximum(g[opposite], 0)
     d = np.zeros(len(c0), np.float32)
-    var_window = np.float32(CENTROID_WINDOW_SIGMA_PX**2)
+    if half is None:
+        var_window, inv2, cut = np.float32(CENTROID_WINDOW_SIGMA_PX**2), _INV2, np.float32(CENTROID_HALF_PX)
+    else:
+        h = np.asarray(half, dtype=np.float32)
+        sig = np.where(h < CENTROID_HALF_PX, h * np.float32(CENTROID_WINDOW_SIGMA_PX / CENTROID_HALF_PX),
+                       np.float32(CENTROID_WINDOW_SIGMA_PX)).astype(np.float32)
+        var_window, inv2, cut = sig * sig, (-0.5 / (sig * sig))[:, None], h[:, None]
     for step in range(2):
-        if step == 0:
+        if step == 0 and half is None:
             u = np.broadcast_to(_KK, g.shape)
             w = g * _WINDOW0
         else:
             u = _KK[None, :] - d[:, None]
             w = u * u
-            w *= _INV2
+            w *= inv2
             np.exp(w, out=w)
             w *= g
-            w *= np.abs(u) <= CENTROID_HALF_PX
+            w *= np.abs(u) <= cut
         sw = np.maximum(w.sum(axis=1), 1e-6)
         wu = w * u
         delta = wu.sum(axis=1) / sw
@@ -383,44 +441,65 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
     pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
-    xy, normal, seg = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples,
-                                      search.corner_clearance_px, (search.min_points + 2) * search.spacing_px)
+    xy, normal, seg, corner = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples,
+                                              search.corner_clearance_px, (search.min_points + 2) * search.spacing_px)
+    # The centroid window's half-width: narrowed near an acute corner, clear of its other edge.
+    half = np.full(seg.size, CENTROID_HALF_PX)
+    cornered = np.zeros(E, bool)
+    if search.corner_gap_px > 0:
+        room = corner - search.corner_gap_px
+        keep = room >= search.min_window_px
+        # Closer to the corner the two edges' blurred steps merge: no window separates them.
+        # Such samples are skipped, and their edge is measured from fewer (an edge's extent
+        # is what fixes a small target's scale: better 4 clean points than none).
+        cornered = np.bincount(seg, ~keep, E) > 0
+        half = np.minimum(room, CENTROID_HALF_PX)
+        xy, normal, seg, half = xy[keep], normal[keep], seg[keep], half[keep]
     sep = None
     if crowding_cam_m is not None and len(crowding_cam_m) and seg.size:
         sep = crowding_separation(camera, xy, normal, crowding_cam_m, search.crowding_clearance_px)
         # Crowded samples without a parallel neighbour to fit beside (near a corner of the
         # sliver, or everywhere when the two-step fit is off) are skipped.
         keep = np.isnan(sep) | (np.isfinite(sep) & search.crowding_fit)
-        xy, normal, seg, sep = xy[keep], normal[keep], seg[keep], sep[keep]
+        xy, normal, seg, sep, half = xy[keep], normal[keep], seg[keep], sep[keep], half[keep]
     out: list[EdgeLine | None] = [None] * E
     if seg.size == 0:
         return out
     crowded = np.zeros(seg.size, bool) if sep is None else np.isfinite(sep)
     offset, strength, sign = np.zeros(seg.size), np.zeros(seg.size), np.zeros(seg.size)
     valid = np.zeros(seg.size, bool)
-    # Each sample is measured once: by the centroid, or beside a sliver by the two-step fit.
+    # Each sample is measured once: by the centroid (its window narrowed near an acute
+    # corner), or beside a sliver by the two-step fit.
     for idx, measure in ((np.flatnonzero(~crowded), None), (np.flatnonzero(crowded), two_step_offsets)):
         if idx.size == 0:
             continue
         if measure is None:
-            found = _profile_peaks(image, xy[idx], normal[idx], search.radius_px, pol_e[seg[idx]])
+            h = half[idx]
+            found = _profile_peaks(image, xy[idx], normal[idx], search.radius_px, pol_e[seg[idx]],
+                                   h if bool((h < CENTROID_HALF_PX).any()) else None)
         else:
             found = measure(image, xy[idx], normal[idx], sep[idx], search.radius_px, pol_e[seg[idx]])
         offset[idx], strength[idx], sign[idx], valid[idx] = found
     und = camera.undistorted_pixels(xy + normal * offset[:, None])
-    return _lines_from_points(und, strength, sign, seg, valid, E, search.min_points, crowded)
+    need = np.where(cornered, min(search.min_points, CORNERED_MIN_POINTS), search.min_points)
+    return _lines_from_points(und, strength, sign, seg, valid, E, need, crowded)
 
 
 #: A point whose gradient peak is more than this many times its edge's median is another edge's.
 STRENGTH_HI = 2.0
 
 
-def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: int, crowded=None):
+#: Fewest points an edge is fitted from when samples near an acute corner had to be skipped.
+CORNERED_MIN_POINTS = 4
+
+
+def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points, crowded=None):
     """Robust line per segment: drop points whose strength is unlike their edge's (below 0.3
     or above 2 x its median: a peak more than twice as strong is another edge's), fit, drop
     points beyond 3 robust sigmas (at least 0.25 px), refit. ``crowded`` (M,) bool marks the
     points measured beside a sliver: their step is another one (face to sliver, not face to
-    background), so their strengths are judged against their own median.
+    background), so their strengths are judged against their own median. ``min_points``:
+    the fewest points a line is fitted from, one for all or per segment (n_seg,).
 
     The upper bound matters near corners: a weak edge's profiles there also cross the edge
     of a brighter neighbouring face, whose peak alone reaches half of the profile's maximum
@@ -428,6 +507,7 @@ def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: 
     the bright top face's edge, 40: on an exactly rendered cube this bent the side face's
     line by 2.5 px at the corner, and the strength weights let those points dominate the fit).
     """
+    need = np.broadcast_to(np.asarray(min_points), (n_seg,))
     group = seg if crowded is None else 2 * seg + crowded
     med = _median_by_segment(strength, group, valid, 2 * n_seg)[group]
     keep = valid & (strength >= 0.3 * med) & (strength <= STRENGTH_HI * med)
@@ -454,7 +534,7 @@ def _lines_from_points(pts, strength, sign, seg, valid, n_seg: int, min_points: 
     span = extent * counts / np.maximum(counts - 1, 1)
     out: list[EdgeLine | None] = []
     for e in range(n_seg):
-        if counts[e] < min_points:
+        if counts[e] < need[e]:
             out.append(None)
         else:
             out.append(EdgeLine(normal[e], float(off[e]), float(sigma[e]), int(counts[e]),
