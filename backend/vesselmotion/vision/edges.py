@@ -173,7 +173,7 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     # One projection for the segment ends first (their image lengths set the sampling).
     ends_px = camera.project(ends.reshape(-1, 3)).reshape(-1, 2, 2)
     length = np.linalg.norm(ends_px[:, 1] - ends_px[:, 0], axis=1)
-    fracs, segs, along = [], [], []
+    segs, along = [], []
     tan = acute_corner_tan(ends, ends_px)
     trims = corner_trims(ends, ends_px, trim_px, corner_clearance_px, keep_px, tan)
     for i, L in enumerate(length):
@@ -184,14 +184,13 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
         step = spacing_px if max_samples is None else max(spacing_px, usable / max(max_samples - 1, 1))
         n = int(usable // step) + 1
         along_px = t0 + 0.5 * (usable - (n - 1) * step) + np.arange(n) * step
-        fracs.append(along_px / L)
         segs.append(np.full(n, i))
         along.append(along_px)
-    if not fracs:
+    if not segs:
         return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int), np.empty(0)
-    f = np.concatenate(fracs)
     seg = np.concatenate(segs)
     a_px = np.concatenate(along)
+    f = a_px / length[seg]
     with np.errstate(invalid="ignore"):  # 0 x inf: a sample on an end that meets no corner
         corner = np.fmin(np.where(np.isfinite(tan[seg, 0]), a_px * tan[seg, 0], np.inf),
                          np.where(np.isfinite(tan[seg, 1]), (length[seg] - a_px) * tan[seg, 1], np.inf))
@@ -214,9 +213,9 @@ def acute_corner_tan(ends_cam_m: np.ndarray, ends_px: np.ndarray) -> np.ndarray:
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
     px = np.asarray(ends_px, dtype=float).reshape(E, 2, 2)
-    pts = ends.reshape(-1, 3)  # end k of edge e is row 2e + k
     if E < 2:
         return np.full((E, 2), np.inf)
+    pts = ends.reshape(-1, 3)  # end k of edge e is row 2e + k
     tol = 1e-9 * max(float(np.abs(pts).max()), 1.0)
     shared = np.abs(pts[:, None, :] - pts[None, :, :]).max(axis=2) <= tol
     edge = np.repeat(np.arange(E), 2)
