@@ -282,3 +282,21 @@ def test_an_averaged_pose_reports_its_standard_error_and_a_row_its_noise():
     assert f"sensor noise of the means, 1 sigma: up to {np.sqrt(2) / np.sqrt(3):.3f} mm" in text
     (single,) = case_results([case], [frames(0.0, 0.0)[0], frames(0.010, 0.0)[0]])
     assert single.noise is None
+
+
+def test_the_floor_beside_the_cube_can_be_plain(tmp_path):
+    from vesselmotion.synth.background import surface_image
+
+    def floor_spread(setup):
+        img = surface_image(verification_scene(setup), setup.seed)[..., 1]
+        h, w = img.shape
+        return float(img[h // 2:, :].std())  # the lower half of the frame is floor
+
+    textured, plain = floor_spread(SMALL), floor_spread(replace(SMALL, floor_texture=0.0))
+    assert SMALL.floor_texture == single_cube_scene().surface.texture_amplitude
+    assert textured > 2.0 and plain < 1e-3
+    assert "plain floor" in replace(SMALL, floor_texture=0.0).describe()
+    with pytest.raises(ValueError, match="floor_texture"):
+        replace(SMALL, floor_texture=1.0)
+    out = CliRunner().invoke(main, ["bench", "verification", "--floor-texture", "1.5", "--workdir", str(tmp_path)])
+    assert out.exit_code != 0 and "--floor-texture" in out.output

@@ -145,6 +145,11 @@ class VerificationSetup:
     into pixels, as a camera's optics and pixels do; 1 blurs the integrated pixels (the
     benchmark clips' renderer), which biases an edge by up to +-0.02 px with its sub-pixel
     phase: at the 0.004 px that 0.2 mm of a 10 mm move is here, the renderer's own error.
+    ``floor_texture``: the relative brightness modulation of the floor's texture
+    (:class:`~vesselmotion.synth.scene.Surface` ``texture_amplitude``; 0.12, the default, is
+    ``single_cube_scene``'s; 0 is a plain floor). The texture beside the cube's silhouettes
+    adds gradients to its edges' profiles, and on this set-up it is the static errors'
+    largest source.
     ``seed_refused``: an image the detector refuses (e.g. two faces that fit two labellings
     equally) is measured from an operator's seed instead, as the study's corners were
     picked, and its row says "seeded"; False leaves it a failed row.
@@ -164,6 +169,7 @@ class VerificationSetup:
     frames_per_pose: int = 1
     seed_refused: bool = True
     supersample: int = 2
+    floor_texture: float = 0.12
 
     def __post_init__(self) -> None:
         if self.codec not in ("png", "h264"):
@@ -171,6 +177,8 @@ class VerificationSetup:
         RenderOptions(seed=self.seed, supersample=self.supersample)  # refuses a bad supersample now
         if int(self.frames_per_pose) < 1:
             raise ValueError(f"frames_per_pose must be >= 1, got {self.frames_per_pose}")
+        if not (0.0 <= float(self.floor_texture) < 1.0):
+            raise ValueError(f"floor_texture must be in [0, 1), got {self.floor_texture}")
         object.__setattr__(self, "resolution_wh", tuple(int(v) for v in self.resolution_wh))
         object.__setattr__(self, "aim_m", tuple(float(v) for v in self.aim_m))
         object.__setattr__(self, "light_direction", tuple(float(v) for v in self.light_direction))
@@ -182,18 +190,21 @@ class VerificationSetup:
                else f"mean pose of {self.frames_per_pose} frames per pose (still video)")
         return (f"{w}x{h} {codec}, {per}; one {self.size_m * 1000:.0f} mm cube alone; camera {self.distance_m:g} m away, "
                 f"{self.elevation_deg:g} deg up, {self.azimuth_deg:g} deg off +x towards -y; render seed {self.seed}; "
+                + (f"floor texture {self.floor_texture:g}; " if self.floor_texture > 0 else "plain floor; ")
                 + (f"optics blur at {self.supersample}x{self.supersample} sub-pixels, then pixel integration"
                    if self.supersample > 1 else "blur applied to the integrated pixels"))
 
 
 def verification_scene(setup: VerificationSetup) -> Scene:
-    """``single_cube_scene`` with the camera aimed at ``setup.aim_m`` and the light from ``light_direction``."""
+    """``single_cube_scene`` with the camera aimed at ``setup.aim_m``, the light from
+    ``light_direction`` and the floor's texture ``floor_texture``."""
     scene = single_cube_scene(setup.resolution_wh, setup.size_m, setup.distance_m, setup.elevation_deg,
                               setup.azimuth_deg)
     el, az = np.radians(setup.elevation_deg), np.radians(setup.azimuth_deg)
     eye = setup.distance_m * np.array([np.cos(el) * np.cos(az), -np.cos(el) * np.sin(az), np.sin(el)])
     lighting = replace(scene.lighting, direction_earth=setup.light_direction)
-    return replace(scene, T_cam_from_earth=look_at(eye, np.array(setup.aim_m)), lighting=lighting)
+    surface = replace(scene.surface, texture_amplitude=float(setup.floor_texture))
+    return replace(scene, T_cam_from_earth=look_at(eye, np.array(setup.aim_m)), lighting=lighting, surface=surface)
 
 
 def in_frame(scene: Scene, poses) -> np.ndarray:
