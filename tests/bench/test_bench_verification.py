@@ -293,7 +293,6 @@ def test_the_floor_beside_the_cube_can_be_plain(tmp_path):
         return float(img[h // 2:, :].std())  # the lower half of the frame is floor
 
     textured, plain = floor_spread(SMALL), floor_spread(replace(SMALL, floor_texture=0.0))
-    assert SMALL.floor_texture == single_cube_scene().surface.texture_amplitude
     assert textured > 2.0 and plain < 1e-3
     assert "plain floor" in replace(SMALL, floor_texture=0.0).describe()
     with pytest.raises(ValueError, match="floor_texture"):

@@ -146,8 +146,8 @@ class VerificationSetup:
     benchmark clips' renderer), which biases an edge by up to +-0.02 px with its sub-pixel
     phase: at the 0.004 px that 0.2 mm of a 10 mm move is here, the renderer's own error.
     ``floor_texture``: the relative brightness modulation of the floor's texture
-    (:class:`~vesselmotion.synth.scene.Surface` ``texture_amplitude``; 0.12, the default, is
-    ``single_cube_scene``'s; 0 is a plain floor). The texture beside the cube's silhouettes
+    (:class:`~vesselmotion.synth.scene.Surface` ``texture_amplitude``; the default is
+    ``single_cube_scene``'s, 0.12; 0 is a plain floor). The texture beside the cube's silhouettes
     adds gradients to its edges' profiles, and on this set-up it is the static errors'
     largest source.
     ``seed_refused``: an image the detector refuses (e.g. two faces that fit two labellings
@@ -169,7 +169,7 @@ class VerificationSetup:
     frames_per_pose: int = 1
     seed_refused: bool = True
     supersample: int = 2
-    floor_texture: float = 0.12
+    floor_texture: float = single_cube_scene().surface.texture_amplitude
 
     def __post_init__(self) -> None:
         if self.codec not in ("png", "h264"):

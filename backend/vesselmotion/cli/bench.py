@@ -153,8 +153,9 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
 @click.option("--supersample", type=click.IntRange(1, 8), default=2, show_default=True,
               help="Render the cube at NxN sub-pixels, blurred before they are integrated into pixels as by "
                    "a camera's optics; 1: blur the integrated pixels (the renderer of the benchmark clips).")
-@click.option("--floor-texture", type=click.FloatRange(0.0, 1.0, max_open=True), default=0.12, show_default=True,
-              help="Relative brightness modulation of the floor's texture beside the cube (0: a plain floor).")
+@click.option("--floor-texture", type=click.FloatRange(0.0, 1.0, max_open=True), default=None,
+              help="Relative brightness modulation of the floor's texture beside the cube (0: a plain floor). "
+                   "[default: the lone-cube scene's]")
 def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose, seed_refused, supersample,
                  floor_texture):
     """The study's static tests (Tables 1-6): one cube displaced and rotated, each pose measured on its own."""
@@ -162,7 +163,8 @@ def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose
 
     wh = _resolution(resolution)
     setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf, frames_per_pose=frames_per_pose,
-                              seed_refused=seed_refused, supersample=supersample, floor_texture=floor_texture)
+                              seed_refused=seed_refused, supersample=supersample,
+                              **({} if floor_texture is None else {"floor_texture": floor_texture}))
     configs = {}
     for spec in [s.strip() for s in solvers.split(",") if s.strip()]:
         name, _, extra = spec.partition("+")
@@ -177,5 +179,6 @@ def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose
     folder = Path(workdir) / (f"{wh[0]}x{wh[1]}-seed{seed}-{codec}" + (f"-crf{crf}" if codec == "h264" else "")
                               + (f"-x{frames_per_pose}" if frames_per_pose > 1 else "")
                               + (f"-ss{supersample}" if supersample > 1 else "")
-                              + (f"-floor{floor_texture:g}" if floor_texture != VerificationSetup.floor_texture else ""))
+                              + (f"-floor{setup.floor_texture:g}"
+                                 if setup.floor_texture != VerificationSetup.floor_texture else ""))
     click.echo(format_report(run_verification(setup, folder, configs), setup))
