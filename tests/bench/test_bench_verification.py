@@ -289,8 +289,7 @@ def test_the_floor_beside_the_cube_can_be_plain(tmp_path):
 
     def floor_spread(setup):
         img = surface_image(verification_scene(setup), setup.seed)[..., 1]
-        h, w = img.shape
-        return float(img[h // 2:, :].std())  # the lower half of the frame is floor
+        return float(img[img.shape[0] // 2:, :].std())  # the lower half of the frame is floor
 
     textured, plain = floor_spread(SMALL), floor_spread(replace(SMALL, floor_texture=0.0))
     assert textured > 2.0 and plain < 1e-3

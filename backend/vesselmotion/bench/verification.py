@@ -49,7 +49,7 @@ from ..motion.rotations import mean_rotation
 from ..motion.series import DOFS
 from ..motion.transforms import invert_transform
 from ..synth.motions import T_earth_from_vessel
-from ..synth.presets import look_at, single_cube_scene
+from ..synth.presets import FLOOR_TEXTURE, look_at, single_cube_scene
 from ..synth.render import RenderOptions
 from ..synth.scene import Scene
 from ..synth.truth import truth_points
@@ -147,9 +147,9 @@ class VerificationSetup:
     phase: at the 0.004 px that 0.2 mm of a 10 mm move is here, the renderer's own error.
     ``floor_texture``: the relative brightness modulation of the floor's texture
     (:class:`~vesselmotion.synth.scene.Surface` ``texture_amplitude``; the default is
-    ``single_cube_scene``'s, 0.12; 0 is a plain floor). The texture beside the cube's silhouettes
-    adds gradients to its edges' profiles, and on this set-up it is the static errors'
-    largest source.
+    ``single_cube_scene``'s, :data:`~vesselmotion.synth.presets.FLOOR_TEXTURE`; 0 is a
+    plain floor). The texture beside the cube's silhouettes adds gradients to its edges'
+    profiles, and on this set-up it is the static errors' largest source.
     ``seed_refused``: an image the detector refuses (e.g. two faces that fit two labellings
     equally) is measured from an operator's seed instead, as the study's corners were
     picked, and its row says "seeded"; False leaves it a failed row.
@@ -169,7 +169,7 @@ class VerificationSetup:
     frames_per_pose: int = 1
     seed_refused: bool = True
     supersample: int = 2
-    floor_texture: float = single_cube_scene().surface.texture_amplitude
+    floor_texture: float = FLOOR_TEXTURE
 
     def __post_init__(self) -> None:
         if self.codec not in ("png", "h264"):

@@ -10,10 +10,13 @@ from ..vision.camera import CameraModel
 from .markers import marker_bodies, marker_target
 from .scene import Body, Lighting, Scene, Surface, cuboid_body, prism_body
 
-__all__ = ["study_camera", "look_at", "default_scene", "single_cube_scene", "marker_scene", "hull_edges_target"]
+__all__ = ["study_camera", "look_at", "default_scene", "single_cube_scene", "FLOOR_TEXTURE", "marker_scene",
+           "hull_edges_target"]
 
 #: The camera of the default scenes at 1920x1080; other resolutions scale it.
 REFERENCE_WH = (1920, 1080)
+#: The lone cube's floor: relative brightness modulation of its texture (a matt, grainy floor).
+FLOOR_TEXTURE = 0.12
 _F_PX = (1752.0, 1748.5)
 _PP_OFFSET_PX = (12.3, -7.9)  # principal point minus image centre, at 1920x1080
 _DIST = (-0.12, 0.05, 4.0e-4, -3.0e-4, 0.0)
@@ -176,6 +179,6 @@ def single_cube_scene(resolution_wh: tuple[int, int] = REFERENCE_WH, size_m: flo
     vessel = Vessel(f"single {size_m * 1000:.0f} mm cube", (cube,))
     el, az = np.radians(elevation_deg), np.radians(azimuth_deg)
     eye = distance_m * np.array([np.cos(el) * np.cos(az), -np.cos(el) * np.sin(az), np.sin(el)])
-    floor = Surface(level_m=-size_m / 2, base_rgb=(92.0, 90.0, 86.0), texture_amplitude=0.12,
+    floor = Surface(level_m=-size_m / 2, base_rgb=(92.0, 90.0, 86.0), texture_amplitude=FLOOR_TEXTURE,
                     texture_scale_m=0.01, sky_rgb=None, glint_count=0)
     return Scene(vessel, (body,), study_camera(resolution_wh), look_at(eye, np.zeros(3)), floor, Lighting())
