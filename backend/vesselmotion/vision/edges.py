@@ -173,23 +173,21 @@ def sample_segments(camera: CameraModel, ends_cam_m: np.ndarray, spacing_px: flo
     # One projection for the segment ends first (their image lengths set the sampling).
     ends_px = camera.project(ends.reshape(-1, 3)).reshape(-1, 2, 2)
     length = np.linalg.norm(ends_px[:, 1] - ends_px[:, 0], axis=1)
-    segs, along = [], []
     tan = acute_corner_tan(ends, ends_px)
     trims = corner_trims(ends, ends_px, trim_px, corner_clearance_px, keep_px, tan)
-    for i, L in enumerate(length):
-        t0, t1 = trims[i]
-        usable = L - t0 - t1
-        if usable <= spacing_px:
-            continue
-        step = spacing_px if max_samples is None else max(spacing_px, usable / max(max_samples - 1, 1))
-        n = int(usable // step) + 1
-        along_px = t0 + 0.5 * (usable - (n - 1) * step) + np.arange(n) * step
-        segs.append(np.full(n, i))
-        along.append(along_px)
-    if not segs:
+    # Each edge's samples: evenly spaced over its usable length, centred on it.
+    usable = length - trims[:, 0] - trims[:, 1]
+    sampled = np.flatnonzero(usable > spacing_px)
+    if sampled.size == 0:
         return np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=int), np.empty(0)
-    seg = np.concatenate(segs)
-    a_px = np.concatenate(along)
+    usable = usable[sampled]
+    step = (np.full(sampled.size, float(spacing_px)) if max_samples is None
+            else np.maximum(spacing_px, usable / max(max_samples - 1, 1)))
+    n = (usable // step).astype(int) + 1
+    seg = np.repeat(sampled, n)
+    first = np.repeat(trims[sampled, 0] + 0.5 * (usable - (n - 1) * step), n)
+    k = np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)
+    a_px = first + k * np.repeat(step, n)
     f = a_px / length[seg]
     with np.errstate(invalid="ignore"):  # 0 x inf: a sample on an end that meets no corner
         corner = np.fmin(np.where(np.isfinite(tan[seg, 0]), a_px * tan[seg, 0], np.inf),
@@ -217,12 +215,22 @@ def acute_corner_tan(ends_cam_m: np.ndarray, ends_px: np.ndarray) -> np.ndarray:
         return np.full((E, 2), np.inf)
     pts = ends.reshape(-1, 3)  # end k of edge e is row 2e + k
     tol = 1e-9 * max(float(np.abs(pts).max()), 1.0)
-    shared = np.abs(pts[:, None, :] - pts[None, :, :]).max(axis=2) <= tol
-    edge = np.repeat(np.arange(E), 2)
-    shared &= edge[:, None] != edge[None, :]
+    # Ends that share a point are neighbours once the rows are sorted: group them there
+    # instead of comparing every end with every other (this runs every frame).
+    order = np.lexsort(pts.T[::-1])
+    sp = pts[order]
+    group = np.concatenate([[0], np.cumsum(np.abs(sp[1:] - sp[:-1]).max(axis=1) > tol)])
     leave = (px[:, ::-1] - px).reshape(-1, 2)  # from each end towards the edge's other end
     leave /= np.maximum(np.linalg.norm(leave, axis=1, keepdims=True), 1e-9)
-    cos = np.where(shared, leave @ leave.T, -1.0).max(axis=1)
+    cos = np.full(2 * E, -1.0)
+    for k in range(1, int(np.bincount(group).max())):  # pairs k apart within a group
+        same = group[k:] == group[:-k]
+        i, j = order[:-k][same], order[k:][same]
+        other = (i >> 1) != (j >> 1)  # the two ends of one edge do not make a corner
+        i, j = i[other], j[other]
+        c = np.einsum("ij,ij->i", leave[i], leave[j])
+        np.maximum.at(cos, i, c)
+        np.maximum.at(cos, j, c)
     tan = np.sqrt(np.maximum(1 - cos * cos, 1e-12)) / np.maximum(cos, 1e-12)
     return np.where(cos > 1e-6, tan, np.inf).reshape(E, 2)
 
@@ -258,6 +266,16 @@ def corner_trims(ends_cam_m: np.ndarray, ends_px: np.ndarray, trim_px: float, cl
     return trim_px + extra * scale[:, None]
 
 
+def _profile_maps(xy: np.ndarray, normal: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``cv2.remap`` maps (M, K) float32 of the points ``xy + normal * k`` (profiles along the
+    normals), computed in float64 and rounded once into the float32 maps."""
+    shape = (xy.shape[0], k.shape[0])
+    mx, my = np.empty(shape, np.float32), np.empty(shape, np.float32)
+    np.add(xy[:, 0:1], normal[:, 0:1] * k, out=mx, casting="same_kind")
+    np.add(xy[:, 1:2], normal[:, 1:2] * k, out=my, casting="same_kind")
+    return mx, my
+
+
 def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius_px: float,
                    polarity: np.ndarray, half=None):
     """Sub-pixel gradient peak along each profile (coarse peak, then centroid).
@@ -268,8 +286,7 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     """
     r = int(np.ceil(radius_px)) + 2  # +1 for the gradient, +1 for the peak test
     k = np.arange(-r, r + 1, dtype=np.float32)
-    mx = (xy[:, 0:1] + normal[:, 0:1] * k).astype(np.float32)
-    my = (xy[:, 1:2] + normal[:, 1:2] * k).astype(np.float32)
+    mx, my = _profile_maps(xy, normal, k)
     prof = cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     prof = prof.astype(np.float32)
     g = 0.5 * (prof[:, 2:] - prof[:, :-2])  # gradient at k[1:-1]
@@ -352,8 +369,7 @@ def _centroid_offsets(image, xy, normal, coarse, sign, half=None):
     """
     c0 = coarse.astype(np.float32)
     base = xy + normal * c0[:, None]
-    mx = (base[:, 0:1] + normal[:, 0:1] * _K).astype(np.float32)
-    my = (base[:, 1:2] + normal[:, 1:2] * _K).astype(np.float32)
+    mx, my = _profile_maps(base, normal, _K)
     prof = cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
     g = prof[:, 2 * _N:] - prof[:, :-2 * _N]
     g *= (0.5 * np.asarray(sign, dtype=np.float32))[:, None]
