@@ -18,7 +18,7 @@ import numpy as np
 
 from ..targets import CUBOID_FACES, Target
 
-__all__ = ["CuboidView", "cuboid_view", "target_view", "surface_faces"]
+__all__ = ["CuboidView", "cuboid_view", "target_view", "ViewPlanner", "surface_faces"]
 
 
 @dataclass(frozen=True)
@@ -88,36 +88,67 @@ def target_view(target: Target, R_cam_from_vessel, t_cam_from_vessel, min_cos: f
                 faces: tuple[tuple[str, ...], ...] | None = None) -> CuboidView:
     """Visible faces, edges and corners of ``target`` under the pose (R, t), metres.
 
-    ``faces``: :func:`surface_faces` of the target, when the caller keeps them (per frame
-    this saves recomputing them).
+    ``faces``: :func:`surface_faces` of the target, when the caller keeps them. A caller
+    that asks for every frame keeps a :class:`ViewPlanner` instead.
     """
-    R = np.asarray(R_cam_from_vessel, dtype=float)
-    t = np.asarray(t_cam_from_vessel, dtype=float)
-    faces = surface_faces(target) if faces is None else faces
-    P = target.points_m
-    if target.line_edges and not faces:
-        # Declared edges without a surface: seen whenever both ends are in front of the camera.
-        front = [(a, b) for a, b in target.line_edges if (R @ P[a] + t)[2] > 0 and (R @ P[b] + t)[2] > 0]
-        return _view((), front)
-    visible, slivers = [], []
-    for i, f in enumerate(faces):
-        Q = np.array([P[c] for c in f]) @ R.T + t
-        u, v = Q[1] - Q[0], Q[2] - Q[1]
-        n = np.array([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
-        centre = Q.mean(axis=0)
-        cos = -float(n @ centre) / float(np.sqrt((n @ n) * (centre @ centre)))
-        if cos > min_cos:
-            visible.append(i)
-        elif cos > 0:
-            slivers.append(i)
-    edge_set = _face_edges(faces, visible)
-    if target.line_edges:
-        declared = {frozenset(e) for e in target.line_edges}
-        edge_set = [e for e in edge_set if frozenset(e) in declared]
-    measured = set(edge_set)
-    crowding = [e for e in _face_edges(faces, slivers) if e not in measured]
-    names = _CUBOID_FACE_NAMES if target.kind == "cuboid" else tuple(f"face{i}" for i in range(len(faces)))
-    return _view(tuple(names[i] for i in visible), edge_set, tuple(crowding))
+    return ViewPlanner(target, faces).view(R_cam_from_vessel, t_cam_from_vessel, min_cos)
+
+
+class ViewPlanner:
+    """:func:`target_view` of one target, frame after frame.
+
+    The faces' normals and centres are kept in vessel axes (a pose only rotates them), so a
+    frame's visibility test is two small matrix products; the view (edges, corners,
+    crowding) of each set of visible and sliver faces is built once and re-used, as the
+    same faces stay in view for many frames. Views are shared: do not modify them.
+    """
+
+    #: Distinct views kept (a recording shows a handful; the bound only caps the memory).
+    MAX_VIEWS = 256
+
+    def __init__(self, target: Target, faces: tuple[tuple[str, ...], ...] | None = None) -> None:
+        self.target = target
+        self.faces = surface_faces(target) if faces is None else faces
+        P = target.points_m
+        Q = [np.array([P[c] for c in f], dtype=float) for f in self.faces]
+        # A face's normal from its first three corners, as seen (outward for the cycles of
+        # surface_faces); its centre is the mean of its corners.
+        self._normal = np.array([np.cross(q[1] - q[0], q[2] - q[1]) for q in Q]).reshape(-1, 3)
+        self._centre = np.array([q.mean(axis=0) for q in Q]).reshape(-1, 3)
+        self._views: dict[tuple, CuboidView] = {}
+
+    def view(self, R_cam_from_vessel, t_cam_from_vessel, min_cos: float = 0.12) -> CuboidView:
+        R = np.asarray(R_cam_from_vessel, dtype=float)
+        t = np.asarray(t_cam_from_vessel, dtype=float)
+        target = self.target
+        if target.line_edges and not self.faces:
+            # Declared edges without a surface: seen whenever both ends are in front of the camera.
+            P = target.points_m
+            front = [(a, b) for a, b in target.line_edges if (R @ P[a] + t)[2] > 0 and (R @ P[b] + t)[2] > 0]
+            return _view((), front)
+        n = self._normal @ R.T
+        c = self._centre @ R.T + t
+        cos = -np.einsum("ij,ij->i", n, c) / np.sqrt(np.einsum("ij,ij->i", n, n) * np.einsum("ij,ij->i", c, c))
+        visible = tuple(int(i) for i in np.flatnonzero(cos > min_cos))
+        slivers = tuple(int(i) for i in np.flatnonzero((cos > 0) & ~(cos > min_cos)))
+        key = (visible, slivers)
+        out = self._views.get(key)
+        if out is None:
+            if len(self._views) >= self.MAX_VIEWS:
+                self._views.clear()
+            out = self._views[key] = self._build(visible, slivers)
+        return out
+
+    def _build(self, visible: tuple[int, ...], slivers: tuple[int, ...]) -> CuboidView:
+        target, faces = self.target, self.faces
+        edge_set = _face_edges(faces, visible)
+        if target.line_edges:
+            declared = {frozenset(e) for e in target.line_edges}
+            edge_set = [e for e in edge_set if frozenset(e) in declared]
+        measured = set(edge_set)
+        crowding = [e for e in _face_edges(faces, slivers) if e not in measured]
+        names = _CUBOID_FACE_NAMES if target.kind == "cuboid" else tuple(f"face{i}" for i in range(len(faces)))
+        return _view(tuple(names[i] for i in visible), edge_set, tuple(crowding))
 
 
 def _face_edges(faces, chosen) -> list[tuple[str, str]]:

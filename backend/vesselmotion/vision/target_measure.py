@@ -17,7 +17,7 @@ import numpy as np
 
 from ..targets import Target
 from .camera import CameraModel
-from .cuboid import surface_faces, target_view
+from .cuboid import ViewPlanner
 from .edges import EdgeSearch, intersect_line_sets, measure_edges
 from .model_refine import EdgeObs
 
@@ -64,7 +64,7 @@ class CuboidMeasurer:
     def __init__(self, target: Target, camera: CameraModel) -> None:
         self.target = target
         self.camera = camera
-        self._faces = surface_faces(target)
+        self._planner = ViewPlanner(target)
         self._polarity: dict[tuple[str, str], float] = {}
 
     def reset_polarity(self) -> None:
@@ -75,7 +75,7 @@ class CuboidMeasurer:
         """The visible edges under a pose: (view, edge end points in camera axes (E, 2, 3),
         expected polarity (E,), end points of the edges crowding them (C, 2, 3))."""
         R, t = _pose_parts(T_cam_from_vessel)
-        view = target_view(self.target, R, t, faces=self._faces)
+        view = self._planner.view(R, t)
         pol = np.array([self._polarity.get(e, 0.0) for e in view.edges])
         return view, self._in_camera(view.edges, R, t), pol, self._in_camera(view.crowding, R, t)
 
@@ -86,27 +86,13 @@ class CuboidMeasurer:
 
     def corners(self, view, lines) -> list[PointObs]:
         """Corners from the measured lines of :meth:`plan`'s edges (learns polarities)."""
+        return _corners([self], [view], list(lines))
+
+    def learn_polarity(self, view, lines) -> None:
+        """Remember which way each measured edge's intensity steps (the first time it is seen)."""
         for e, ln in zip(view.edges, lines):
             if ln is not None and e not in self._polarity:
                 self._polarity[e] = ln.polarity
-        if not view.corners:
-            return []
-        nan = np.full(2, np.nan)
-        normal = np.array([ln.normal if ln is not None else nan for ln in lines]).reshape(-1, 2)
-        offset = np.array([ln.offset if ln is not None else np.nan for ln in lines])
-        sigma = np.array([ln.sigma_px if ln is not None else np.nan for ln in lines])
-        sets = np.full((len(view.corners), 3), -1)
-        for i, corner in enumerate(view.corners):
-            e = view.corner_edges[corner]
-            sets[i, :len(e)] = e
-        xy_und, sig, ok = intersect_line_sets(normal, offset, sigma, sets)
-        if not ok.any():
-            return []
-        raw = _distort(self.camera, xy_und[ok])
-        P = self.target.points_m
-        names = [c for c, k in zip(view.corners, ok) if k]
-        sig = np.maximum(sig[ok], MIN_CORNER_SIGMA_PX)
-        return [PointObs(self.target.name, n, P[n], raw[i], float(sig[i])) for i, n in enumerate(names)]
 
     def measure(self, image: np.ndarray, T_cam_from_vessel, radius_px: float) -> list[PointObs]:
         """Corners (raw pixels) found near the pose ``T_cam_from_vessel``."""
@@ -133,12 +119,11 @@ def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_c
     crowd = np.concatenate([p[3] for p in plans])
     search = EdgeSearch(radius_px=radius_px)
     lines = measure_edges(image, measurers[0].camera, ends, search, pol, crowd)
-    out: list[PointObs] = []
+    out = _corners(measurers, [p[0] for p in plans], lines)
     edges: list[EdgeObs] = []
     i = 0
     for m, (view, e, _, _) in zip(measurers, plans):
         mine = lines[i:i + len(e)]
-        out.extend(m.corners(view, mine))
         P = m.target.points_m
         if with_edges:
             edges.extend(EdgeObs(m.target.name, np.array([P[a], P[b]]), ln.normal, ln.offset, ln.sigma_px,
@@ -146,6 +131,38 @@ def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_c
                          for (a, b), ln in zip(view.edges, mine) if ln is not None)
         i += len(e)
     return out, edges
+
+
+def _corners(measurers: list[CuboidMeasurer], views, lines) -> list[PointObs]:
+    """Every visible corner of several targets, each the intersection of its measured edge
+    lines (``lines``: all the targets' edges, in the order of ``views``' edges), in one
+    batch; learns the edges' polarities. Target by target, corner by corner."""
+    sets, owner, names = [], [], []
+    first = 0
+    for k, (m, view) in enumerate(zip(measurers, views)):
+        m.learn_polarity(view, lines[first:first + len(view.edges)])
+        for corner in view.corners:
+            e = view.corner_edges[corner]
+            sets.append([first + i for i in e] + [-1] * (3 - len(e)))
+            owner.append(k)
+            names.append(corner)
+        first += len(view.edges)
+    if not sets:
+        return []
+    nan = np.full(2, np.nan)
+    normal = np.array([ln.normal if ln is not None else nan for ln in lines]).reshape(-1, 2)
+    offset = np.array([ln.offset if ln is not None else np.nan for ln in lines])
+    sigma = np.array([ln.sigma_px if ln is not None else np.nan for ln in lines])
+    xy_und, sig, ok = intersect_line_sets(normal, offset, sigma, np.array(sets))
+    if not ok.any():
+        return []
+    raw = _distort(measurers[0].camera, xy_und[ok])
+    sig = np.maximum(sig[ok], MIN_CORNER_SIGMA_PX)
+    out = []
+    for j, i in enumerate(np.flatnonzero(ok)):
+        target = measurers[owner[i]].target
+        out.append(PointObs(target.name, names[i], target.points_m[names[i]], raw[j], float(sig[j])))
+    return out
 
 
 def _distort(camera: CameraModel, xy_und: np.ndarray) -> np.ndarray:
