@@ -391,9 +391,16 @@ def _centroid_offsets(image, xy, normal, coarse, sign, half=None):
                        np.float32(CENTROID_WINDOW_SIGMA_PX)).astype(np.float32)
         var_window, inv2, cut = sig * sig, (-0.5 / (sig * sig))[:, None], h[:, None]
     for step in range(2):
-        if step == 0 and half is None:
+        if step == 0:
+            # The window starts at the coarse peak (d = 0): the full one is precomputed, and
+            # only the samples narrowed near a corner need theirs.
             u = np.broadcast_to(_KK, g.shape)
             w = g * _WINDOW0
+            if half is not None:
+                narrow = np.flatnonzero(h < CENTROID_HALF_PX)
+                if narrow.size:
+                    wn = np.exp((_KK * _KK)[None, :] * inv2[narrow]) * (np.abs(_KK)[None, :] <= cut[narrow])
+                    w[narrow] = g[narrow] * wn
         else:
             u = _KK[None, :] - d[:, None]
             w = u * u
