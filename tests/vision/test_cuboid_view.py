@@ -35,3 +35,21 @@ def test_no_crowding_when_the_top_face_is_plainly_seen_or_turned_away(eye_height
     view = _view(eye_height_m)
     assert ("+z" in view.faces) == (eye_height_m > 1.0)
     assert view.crowding == ()
+
+
+def test_a_planner_kept_across_frames_follows_the_faces_as_they_come_into_view():
+    # The views a planner re-uses must be the ones of the current pose: eyes from above
+    # the top face, at its height, and below it (top face seen, a sliver, turned away),
+    # then back up, through one planner; each as a fresh target_view gives it.
+    from vesselmotion.vision.cuboid import ViewPlanner
+
+    planner = ViewPlanner(CUBE)
+    for height, top in ((3.0, "seen"), (1.3, "sliver"), (0.7, "away"), (3.0, "seen"), (1.3, "sliver")):
+        T = look_at((5.0, -1.5, height), (0.0, 0.0, 1.0))
+        got = planner.view(T[:3, :3], T[:3, 3])
+        assert got == _view(height)
+        assert ("+z" in got.faces) == (top == "seen")
+        assert bool(got.crowding) == (top == "sliver")
+    # Seen from the -x, +y quarter instead, the other two sides are the visible ones.
+    T = look_at((-5.0, 1.5, 3.0), (0.0, 0.0, 1.0))
+    assert set(planner.view(T[:3, :3], T[:3, 3]).faces) == {"-x", "+y", "+z"}
