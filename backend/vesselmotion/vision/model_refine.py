@@ -44,6 +44,8 @@ __all__ = ["EdgeObs", "EdgePose", "refine_pose_on_edges", "LINE_SIGMA_SCALE", "M
 #: 0.40-0.44 mm with this one.
 LINE_SIGMA_SCALE = 3.0
 MIN_LINE_SIGMA_PX = 0.03
+#: Gauss-Newton stops after a step smaller than this (rad and m; see _gauss_newton).
+GN_STOP = 1e-5
 
 
 @dataclass(frozen=True)
@@ -161,7 +163,10 @@ def _gauss_newton(prob: _Problem, R: np.ndarray, t: np.ndarray, keep: np.ndarray
         step, *_ = np.linalg.lstsq(J, -r0, rcond=None)
         R = cv2.Rodrigues(step[:3])[0] @ R
         t = t + step[3:]
-        if np.abs(step).max() < 1e-9:  # rad and m: far below the noise (1e-6)
+        # Convergence is quadratic: on the 1080p benchmark clip the steps are <= 2.5e-3, then
+        # <= 2e-6, then <= 6e-10 (rad and m). After a step under GN_STOP the next would be
+        # ~1e-9, a thousandth of the noise (1e-6): it is not worth another linearisation.
+        if np.abs(step).max() < GN_STOP:
             break
     return R, t, it
 
