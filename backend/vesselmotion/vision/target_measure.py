@@ -84,10 +84,6 @@ class CuboidMeasurer:
         P = self.target.points_m
         return np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in pairs]).reshape(-1, 2, 3)
 
-    def corners(self, view, lines) -> list[PointObs]:
-        """Corners from the measured lines of :meth:`plan`'s edges (learns polarities)."""
-        return _corners([self], [view], list(lines))
-
     def learn_polarity(self, view, lines) -> None:
         """Remember which way each measured edge's intensity steps (the first time it is seen)."""
         for e, ln in zip(view.edges, lines):
