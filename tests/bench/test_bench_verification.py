@@ -136,7 +136,30 @@ def test_no_cases_give_an_empty_table():
 
 def test_the_command_is_registered():
     out = CliRunner().invoke(main, ["bench", "verification", "--help"])
-    assert out.exit_code == 0 and "static tests" in out.output and "+edges" in out.output
+    assert out.exit_code == 0 and "static tests" in out.output and "+edges" in out.output and "+still" in out.output
+
+
+def test_the_still_image_settings_measure_a_static_test_and_weigh_edges_by_their_contrast(tmp_path, monkeypatch):
+    """The '+still' row (TrackerConfig.still): the edge refinement runs with every measured
+    line's contrast (its peak gradient) and the still-image contrast term, and the 10 mm
+    surge of the close set-up comes out within 0.5 mm of the renderer's truth."""
+    from vesselmotion.vision import model_refine, tracker
+
+    seen = []
+    real = model_refine.refine_pose_on_edges
+
+    def spy(edges, *args, **kwargs):
+        seen.append(([e.strength for e in edges], kwargs.get("contrast_px")))
+        return real(edges, *args, **kwargs)
+
+    monkeypatch.setattr(tracker, "refine_pose_on_edges", spy)
+    still = {"still": TrackerConfig(solver=SolverConfig(method="sqpnp"), still=True)}
+    (rep,) = run_verification(SMALL, tmp_path, still, [StaticCase("surge", -0.010, 9.80)])
+    row = rep.cases[0]
+    assert rep.reference.status == "ok" and row.status == "ok", (row.status, row.reason)
+    assert abs(row.error) < 5e-4
+    assert seen and all(c == tracker.STILL_CONTRAST_PX for _, c in seen)
+    assert all(np.isfinite(s).all() and min(s) > 1.0 for s, _ in seen)  # grey levels per pixel
 
 
 def test_an_unknown_solver_suffix_is_refused_with_its_name(tmp_path):

@@ -37,6 +37,18 @@ def test_process_reaches_millimetres_against_truth(small_clip, tmp_path):
     assert np.all(measured.motions[0] == 0)
 
 
+def test_process_with_the_still_image_settings_follows_the_truth(small_clip, tmp_path):
+    out = tmp_path / "still.csv"
+    res = _run(["process", str(small_clip.video), *_common(small_clip), "--out", str(out), "--quiet", "--still",
+                "--end", "1.0"])
+    assert res.exit_code == 0, res.output
+    e = errors_against_truth(read_motions(out), read_motions(small_clip.truth))
+    assert e.n_compared >= 25
+    assert all(e.rmse[d] < 3.0 for d in ("surge", "sway", "heave")), e.rmse
+    assert all(e.rmse[d] < 0.3 for d in ("roll", "pitch", "yaw")), e.rmse
+    assert "--still" in _run(["process", "--help"]).output
+
+
 def test_process_posit_json_prototype(small_clip, tmp_path):
     out = tmp_path / "motions.json"
     res = _run(["process", str(small_clip.video), *_common(small_clip), "--out", str(out), "--quiet",

@@ -150,7 +150,8 @@ def test_too_little_to_fix_a_pose_is_refused():
         refine_pose_on_edges(_edges(R_TRUE, T_TRUE)[:2], CAMERA, R_TRUE, T_TRUE)
 
 
-def test_the_tracker_option_follows_the_truth(small_clip):
+@pytest.mark.parametrize("option", [{"model_refine": True}, {"still": True}])
+def test_the_tracker_option_follows_the_truth(small_clip, option):
     from vesselmotion.formats.camera import read_camera
     from vesselmotion.formats.motions import read_motions
     from vesselmotion.formats.seed import read_seed
@@ -161,8 +162,32 @@ def test_the_tracker_option_follows_the_truth(small_clip):
 
     cam, vessel = read_camera(small_clip.camera), read_vessel(small_clip.vessel)
     with open_source(small_clip.video) as src:
-        rec = measure_source(src, cam, vessel, read_seed(small_clip.seed), TrackerConfig(model_refine=True))
+        rec = measure_source(src, cam, vessel, read_seed(small_clip.seed), TrackerConfig(**option))
     assert all(r.status == "ok" for r in rec)
     err = series_from_records(rec).motions - read_motions(small_clip.truth).motions
     rmse = np.sqrt(np.mean(err**2, axis=0))
     assert np.all(rmse[:3] < 3e-3) and np.all(rmse[3:] < 0.15)  # half HD, 2 s
+
+
+def test_contrast_weighting_lets_strong_edges_outvote_a_weak_edge_moved_by_its_background():
+    """One low-contrast edge (5 grey levels/px) is off its true line by 0.1 px, as a textured
+    background beside a dark silhouette moves it; the others (50) are exact. Weighted by
+    their fits alone (all equally tight) the weak edge pulls the pose; with ``contrast_px``
+    its systematic uncertainty (1 / 5 px against 1 / 50) leaves the pose almost at the truth."""
+    edges = [e for e in _edges(R_TRUE, T_TRUE) if e.target == "a"]
+    weak = 3
+    edges = [EdgeObs(e.target, e.ends_m, e.normal, e.offset + (0.1 if k == weak else 0.0), e.sigma_px, e.length_px,
+                     5.0 if k == weak else 50.0) for k, e in enumerate(edges)]
+    plain = refine_pose_on_edges(edges, CAMERA, *_perturbed())
+    weighted = refine_pose_on_edges(edges, CAMERA, *_perturbed(), contrast_px=1.0)
+    err_plain = np.linalg.norm(plain.t - T_TRUE)
+    err_weighted = np.linalg.norm(weighted.t - T_TRUE)
+    assert err_plain > 5e-4  # 0.1 px on one of 12 edges: ~1 mm at 3.1 m, mostly in depth
+    assert err_weighted < 0.1 * err_plain
+    # Edges of equal contrast keep their relative weights: the same pose as without it.
+    same = [EdgeObs(e.target, e.ends_m, e.normal, e.offset, e.sigma_px, e.length_px, 50.0) for e in edges]
+    a = refine_pose_on_edges(same, CAMERA, *_perturbed())
+    b = refine_pose_on_edges(same, CAMERA, *_perturbed(), contrast_px=1.0)
+    assert np.linalg.norm(a.t - b.t) < 1e-9
+    with pytest.raises(ValueError, match="contrast_px"):
+        refine_pose_on_edges(same, CAMERA, *_perturbed(), contrast_px=-1.0)

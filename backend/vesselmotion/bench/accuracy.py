@@ -81,7 +81,7 @@ class SolverRun:
 def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple[str, ...] | None = None,
                viewing_side: str | None = None, unaided: bool = False,
                smoother: SmootherConfig | None = None, model_refine: bool = False,
-               health: bool = True) -> SolverRun:
+               health: bool = True, still: bool = False) -> SolverRun:
     """Process the clip with ``solver`` (decoding included) and compare with the truth.
 
     ``targets`` restricts the vessel to the named targets (e.g. the superstructure only);
@@ -89,7 +89,8 @@ def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple
     ``unaided`` runs unseeded without a viewing side (markers name themselves);
     ``smoother`` compares the RTS-smoothed series instead of the raw one; ``model_refine``
     refines each pose on the edge lines (TrackerConfig.model_refine); ``health=False``
-    turns the target-health monitor off (TrackerConfig.health).
+    turns the target-health monitor off (TrackerConfig.health); ``still`` measures with the
+    still-image settings (TrackerConfig.still).
     """
     camera = read_camera(clip.camera)
     vessel = read_vessel(clip.vessel)
@@ -102,7 +103,8 @@ def run_solver(clip: ClipFiles, label: str, solver: SolverConfig, targets: tuple
         seed, detect = None, DetectConfig(labelling=LabellingConfig(viewing_side=viewing_side))
     elif unaided:
         seed = None
-    config = TrackerConfig(solver=solver, model_refine=model_refine, health=HealthConfig(enabled=health))
+    config = TrackerConfig(solver=solver, model_refine=model_refine, health=HealthConfig(enabled=health),
+                           still=still)
     t0 = time.perf_counter()
     with open_source(clip.video) as src:
         records = measure_source(src, camera, vessel, seed, config, detect=detect)

@@ -102,6 +102,8 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
         runs.append(run_solver(clip, "on-deck targets + model-based edge refinement", default, targets=on_deck,
                                model_refine=True))
         runs.append(run_solver(clip, "default + RTS smoother (6.5 Hz)", default, smoother=SmootherConfig()))
+        # The static tests' settings (process --still) on video: why they are not the default.
+        runs.append(run_solver(clip, "still-image settings (--still), on video", default, still=True))
         hazy = _render_clip(Path(workdir) / f"hazy-{clip_name}", duration_s, wh, seed, crf, quiet, contrast=0.5)
         runs.append(run_solver(hazy, "low-contrast clip (contrast 0.5)", default))
         small = (wh[0] * 2 // 3, wh[1] * 2 // 3)
@@ -142,9 +144,11 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
 @click.option("--crf", type=click.IntRange(0, 51), default=18, show_default=True, help="H.264 quality (--codec h264).")
 @click.option("--workdir", type=click.Path(file_okay=False), default="data/bench/verification", show_default=True,
               help="Where the images are rendered (re-used when the set-up matches).")
-@click.option("--solvers", default=f"{DEFAULT_SOLVER},{DEFAULT_SOLVER}+edges,posit", show_default=True,
+@click.option("--solvers", default=f"{DEFAULT_SOLVER},{DEFAULT_SOLVER}+edges,{DEFAULT_SOLVER}+still,posit",
+              show_default=True,
               help="Comma-separated solvers to compare (posit without refinement: the study's; a '+edges' "
-                   "suffix adds the model-based refinement on the edge lines, as process --model-refine).")
+                   "suffix adds the model-based refinement on the edge lines, as process --model-refine; "
+                   "'+still' measures with the still-image settings, as process --still).")
 @click.option("--frames-per-pose", type=click.IntRange(min=1), default=1, show_default=True,
               help="Frames of each still pose, measured as their mean pose (1: one photograph, as the study).")
 @click.option("--seed-refused/--no-seed-refused", default=True, show_default=True,
@@ -168,11 +172,14 @@ def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose
     configs = {}
     for spec in [s.strip() for s in solvers.split(",") if s.strip()]:
         name, _, extra = spec.partition("+")
-        if extra not in ("", "edges"):
-            raise click.BadParameter(f"{spec!r}: a solver name, optionally with '+edges'", param_hint="--solvers")
+        if extra not in ("", "edges", "still"):
+            raise click.BadParameter(f"{spec!r}: a solver name, optionally with '+edges' or '+still'",
+                                     param_hint="--solvers")
         label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
         solver = SolverConfig(method=name, refine=name != "posit")
-        if extra:
+        if extra == "still":
+            configs[label + " + edge refinement, still-image settings"] = TrackerConfig(solver=solver, still=True)
+        elif extra:
             configs[label + " + edge refinement"] = TrackerConfig(solver=solver, model_refine=True)
         else:
             configs[label] = solver

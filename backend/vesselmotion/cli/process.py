@@ -83,6 +83,9 @@ class _Progress:
 @click.option("--no-refine", is_flag=True, help="Skip the Levenberg-Marquardt polish of each pose.")
 @click.option("--model-refine", is_flag=True,
               help="Refine each pose on the measured edge lines (model-based; see `bench accuracy`).")
+@click.option("--still", is_flag=True,
+              help="Still-image settings, for photographs or a model held still (static tests): the edge "
+                   "refinement, bicubic edge profiles and edges weighted by their contrast. Worse on video.")
 @click.option("--prototype", is_flag=True, help="Write prototype values (Froude, the vessel's scale).")
 @click.option("--reference", "reference", default="first", show_default=True,
               help="Zero of the motions: first | time:T | mean:T:W (seconds).")
@@ -95,7 +98,7 @@ class _Progress:
                    "the data's scale (>= 3.2 x the highest wave frequency keeps it within 1 %); the raw file is unchanged.")
 @click.option("--quiet", is_flag=True, help="No progress line.")
 def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_path, fmt, solver, no_refine,
-            model_refine, prototype, reference, fps, start_s, end_s, step, smooth_hz, quiet):
+            model_refine, still, prototype, reference, fps, start_s, end_s, step, smooth_hz, quiet):
     """Measure the six motions of the vessel in INPUT (a video file, image folder or glob)."""
     ref = parse_reference(reference)
     camera = read_camera(camera_path)
@@ -107,7 +110,7 @@ def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_p
         raise click.BadParameter(str(err), param_hint="--viewing-side") from err
     is_posit = solver == "posit"
     config = TrackerConfig(solver=SolverConfig(method=solver, refine=not (no_refine or is_posit)),
-                           model_refine=model_refine)
+                           model_refine=model_refine, still=still)
     t0 = time.perf_counter()
     lost = 0
     with open_source(input_spec, fps=fps, start_s=start_s, end_s=end_s, step=step) as src:

@@ -63,6 +63,9 @@ class EdgeObs:
         Standard deviation of ``offset``, pixels.
     length_px : float
         Length of image edge the line's points spread over, pixels.
+    strength : float
+        The edge's peak gradient, grey levels per pixel (its contrast; for
+        ``refine_pose_on_edges``' ``contrast_px``); inf when unknown.
     """
 
     target: str
@@ -71,6 +74,7 @@ class EdgeObs:
     offset: float
     sigma_px: float
     length_px: float
+    strength: float = float("inf")
 
 
 @dataclass(frozen=True)
@@ -94,12 +98,16 @@ def _ideal(K: np.ndarray, Pc: np.ndarray) -> np.ndarray:
 
 
 class _Problem:
-    def __init__(self, edges: list[EdgeObs], pts_m, pts_und_px, pts_sigma, K) -> None:
+    def __init__(self, edges: list[EdgeObs], pts_m, pts_und_px, pts_sigma, K, contrast_px: float = 0.0) -> None:
         self.K = K
         self.ends = np.array([e.ends_m for e in edges]).reshape(-1, 2, 3)
         self.n = np.array([e.normal for e in edges]).reshape(-1, 2)
         self.d = np.array([e.offset for e in edges])
         self.sd = np.maximum(LINE_SIGMA_SCALE * np.array([e.sigma_px for e in edges]), MIN_LINE_SIGMA_PX)
+        if contrast_px > 0:
+            # The background's own gradients beside an edge move its line by about their
+            # size over the edge's contrast: an error that more frames do not average out.
+            self.sd = np.hypot(self.sd, contrast_px / np.array([max(e.strength, 1e-3) for e in edges]))
         self.leff = np.maximum(np.array([e.length_px for e in edges]), 1.0)
         self.X = np.asarray(pts_m, dtype=float).reshape(-1, 3)
         self.uv = np.asarray(pts_und_px, dtype=float).reshape(-1, 2)
@@ -173,7 +181,7 @@ def _gauss_newton(prob: _Problem, R: np.ndarray, t: np.ndarray, keep: np.ndarray
 
 def refine_pose_on_edges(edges: list[EdgeObs], camera: CameraModel, R0, t0, points_m=None,
                          points_px=None, points_sigma_px=None, max_iterations: int = 6,
-                         outlier_px: float = 1.0, max_outliers: int = 3) -> EdgePose:
+                         outlier_px: float = 1.0, max_outliers: int = 3, contrast_px: float = 0.0) -> EdgePose:
     """Refine T_cam_from_vessel so that the projected model edges lie on the measured lines.
 
     Parameters
@@ -187,12 +195,22 @@ def refine_pose_on_edges(edges: list[EdgeObs], camera: CameraModel, R0, t0, poin
     outlier_px, max_outliers : float, int
         An edge whose middle lies further than ``max(outlier_px, 4 x median)`` from its line
         is dropped, the worst first, at most ``max_outliers`` of them.
+    contrast_px : float
+        0 (the default), or: each edge's offset is given, in quadrature with its fit's
+        scaled deviation, a systematic uncertainty of ``contrast_px / strength`` pixels
+        (``strength``, its contrast, in grey levels per pixel). A textured background beside
+        a silhouette adds its gradients to the edge's profile and moves the line by about
+        their size over the edge's contrast, the same in every frame of a still scene (on
+        the static tests' floor, 0.06-0.09 px on the dark side faces' 7 grey levels per
+        pixel): the still-image measurement (``TrackerConfig.still``) uses 1.0.
     """
+    if not (np.isfinite(contrast_px) and contrast_px >= 0):
+        raise ValueError(f"contrast_px must be finite and >= 0, got {contrast_px}")
     K = camera.camera_matrix
     P = np.empty((0, 3)) if points_m is None else np.asarray(points_m, dtype=float).reshape(-1, 3)
     und = np.empty((0, 2)) if points_px is None or len(P) == 0 else camera.undistorted_pixels(points_px)
     sig = np.empty(0) if points_sigma_px is None else points_sigma_px
-    prob = _Problem(edges, P, und, sig, K)
+    prob = _Problem(edges, P, und, sig, K, contrast_px)
     if 2 * len(edges) + 2 * len(P) < 6:
         raise ValueError(f"{len(edges)} edges and {len(P)} points cannot fix a pose (need >= 6 residuals)")
     R = np.asarray(R0, dtype=float).reshape(3, 3)

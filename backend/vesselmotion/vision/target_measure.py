@@ -123,7 +123,7 @@ def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_c
         P = m.target.points_m
         if with_edges:
             edges.extend(EdgeObs(m.target.name, np.array([P[a], P[b]]), ln.normal, ln.offset, ln.sigma_px,
-                             ln.span_px)
+                             ln.span_px, ln.strength)
                          for (a, b), ln in zip(view.edges, mine) if ln is not None)
         i += len(e)
     return out, edges

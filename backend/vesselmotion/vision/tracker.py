@@ -26,7 +26,7 @@ from .model_refine import EdgeObs, refine_pose_on_edges
 from .target_health import HealthConfig, HealthEvent, TargetHealthMonitor
 from .target_measure import CuboidMeasurer, KltMeasurer, PointObs, measure_cuboid_edges
 
-__all__ = ["TrackerConfig", "FrameMeasurement", "VesselTracker", "STATUS_TARGETS_DISAGREE"]
+__all__ = ["TrackerConfig", "FrameMeasurement", "VesselTracker", "STATUS_TARGETS_DISAGREE", "STILL_CONTRAST_PX"]
 
 STATUS_TARGETS_DISAGREE = "targets_disagree"
 """Status of a frame whose targets moved against each other (which one is not known yet)."""
@@ -69,6 +69,18 @@ class TrackerConfig:
         Target health: the targets compared with each other pair by pair, a target that
         moved on deck flagged and (by default) left out of the solve from then on
         (:mod:`~vesselmotion.vision.target_health`).
+    still : bool
+        Still-image measurement, for photographs or a model held still (the study's static
+        tests): the edge refinement on, and each edge line given a systematic uncertainty
+        of STILL_CONTRAST_PX over its contrast (``refine_pose_on_edges``' ``contrast_px``),
+        so that low-contrast silhouettes count less. In a still scene the errors that set
+        the result are those every frame repeats, and the largest is a textured background
+        beside a dark face's silhouette: its gradients move the line by about their size
+        over the edge's contrast (``bench verification``, README). On video the sensor
+        noise and compression differ from frame to frame, those edges carry information
+        the pose needs, and the default measures better (``bench accuracy``'s
+        "still-image settings" row: seeds 1 / 2, 0.465 / 0.471 mm surge RMSE against
+        0.264 / 0.371), so it is off.
     """
 
     solver: SolverConfig = field(default_factory=SolverConfig)
@@ -83,6 +95,11 @@ class TrackerConfig:
     resample_px: float = 0.6
     model_refine: bool = False
     health: HealthConfig = field(default_factory=HealthConfig)
+    still: bool = False
+
+
+#: TrackerConfig.still's systematic line uncertainty: contrast_px of refine_pose_on_edges.
+STILL_CONTRAST_PX = 1.0
 
 
 @dataclass(frozen=True)
@@ -152,7 +169,8 @@ class VesselTracker:
         self._tracking_solver = solver if solver.refine else SolverConfig(method="sqpnp", refine=True)
         # Declared edges (a hull's sheer line) count through their lines: the model-based
         # refinement runs whenever a target declares them.
-        self._refine = self.config.model_refine or any(t.line_edges for t in vessel.targets)
+        self._refine = self.config.model_refine or self.config.still or any(t.line_edges for t in vessel.targets)
+        self._contrast_px = STILL_CONTRAST_PX if self.config.still else 0.0
         self._last: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._lost_run = 0
@@ -297,7 +315,7 @@ class VesselTracker:
         free = [o for o in obs if o.target not in edged]
         fit = refine_pose_on_edges(
             edges, self.camera, R, t, points_m=[o.xyz_m for o in free], points_px=[o.xy_px for o in free],
-            points_sigma_px=[o.sigma_px for o in free])
+            points_sigma_px=[o.sigma_px for o in free], contrast_px=self._contrast_px)
         X = np.array([o.xyz_m for o in obs])
         uv = np.array([o.xy_px for o in obs])
         res = np.linalg.norm(self.camera.project_pose(X, fit.R, fit.t) - uv, axis=1)
