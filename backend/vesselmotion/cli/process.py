@@ -85,7 +85,7 @@ class _Progress:
               help="Refine each pose on the measured edge lines (model-based; see `bench accuracy`).")
 @click.option("--still", is_flag=True,
               help="Still-image settings, for photographs or a model held still (static tests): the edge "
-                   "refinement, bicubic edge profiles and edges weighted by their contrast. Worse on video.")
+                   "refinement with low-contrast edges counting less. Worse on video.")
 @click.option("--prototype", is_flag=True, help="Write prototype values (Froude, the vessel's scale).")
 @click.option("--reference", "reference", default="first", show_default=True,
               help="Zero of the motions: first | time:T | mean:T:W (seconds).")

@@ -170,7 +170,6 @@ class VesselTracker:
         # Declared edges (a hull's sheer line) count through their lines: the model-based
         # refinement runs whenever a target declares them.
         self._refine = self.config.model_refine or self.config.still or any(t.line_edges for t in vessel.targets)
-        self._contrast_px = STILL_CONTRAST_PX if self.config.still else 0.0
         self._last: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._lost_run = 0
@@ -315,7 +314,7 @@ class VesselTracker:
         free = [o for o in obs if o.target not in edged]
         fit = refine_pose_on_edges(
             edges, self.camera, R, t, points_m=[o.xyz_m for o in free], points_px=[o.xy_px for o in free],
-            points_sigma_px=[o.sigma_px for o in free], contrast_px=self._contrast_px)
+            points_sigma_px=[o.sigma_px for o in free], contrast_px=STILL_CONTRAST_PX if self.config.still else 0.0)
         X = np.array([o.xyz_m for o in obs])
         uv = np.array([o.xy_px for o in obs])
         res = np.linalg.norm(self.camera.project_pose(X, fit.R, fit.t) - uv, axis=1)
