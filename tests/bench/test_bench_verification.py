@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import cv2
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -137,6 +138,7 @@ def test_no_cases_give_an_empty_table():
 def test_the_command_is_registered():
     out = CliRunner().invoke(main, ["bench", "verification", "--help"])
     assert out.exit_code == 0 and "static tests" in out.output and "+edges" in out.output and "+still" in out.output
+    assert "+plate" in out.output and "--background" in out.output
 
 
 def test_the_still_image_settings_measure_a_static_test_and_weigh_edges_by_their_contrast(tmp_path, monkeypatch):
@@ -160,6 +162,43 @@ def test_the_still_image_settings_measure_a_static_test_and_weigh_edges_by_their
     assert abs(row.error) < 5e-4
     assert seen and all(c == tracker.STILL_CONTRAST_PX for _, c in seen)
     assert all(np.isfinite(s).all() and min(s) > 1.0 for s, _ in seen)  # grey levels per pixel
+
+
+def test_a_plate_row_renders_the_floor_without_the_cube_once_and_measures_against_it(tmp_path, monkeypatch):
+    """The '+plate' row: a background plate (the scene rendered without the cube, its own
+    sensor noise, averaged over as many frames as a pose has) reaches the tracker, the 10 mm
+    surge comes out within 0.5 mm of the renderer's truth, and a second run re-uses it."""
+    from vesselmotion.bench import verification
+    from vesselmotion.vision import tracker
+
+    setup = replace(SMALL, frames_per_pose=2)
+    seen = []
+    real = tracker.measure_cuboid_edges
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs.get("background"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tracker, "measure_cuboid_edges", spy)
+    solvers = {"refined": TrackerConfig(solver=SolverConfig(method="sqpnp"), model_refine=True),
+               "plate": TrackerConfig(solver=SolverConfig(method="sqpnp"), model_refine=True)}
+    reps = run_verification(setup, tmp_path, solvers, [StaticCase("surge", -0.010, 9.80)], with_plate=["plate"])
+    row = reps[1].cases[0]
+    assert row.status == "ok" and abs(row.error) < 5e-4, (row.status, row.reason, row.error)
+    plates = [b for b in seen if b is not None]
+    assert plates and len(plates) < len(seen)  # the plain row measured without one
+    # The plate is the floor alone: where the cube stands in the first frame, it is not.
+    frame0 = cv2.imread(str(tmp_path / "image_0000.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32)
+    assert plates[0].shape == frame0.shape
+    assert np.abs(plates[0] - frame0).max() > 20 and np.median(np.abs(plates[0] - frame0)) < 3
+    stamp = tmp_path / "plate" / "plate-params.json"
+    first = stamp.stat().st_mtime_ns
+    run_verification(setup, tmp_path, {"plate": solvers["plate"]}, [StaticCase("surge", -0.010, 9.80)],
+                     with_plate=["plate"])
+    assert stamp.stat().st_mtime_ns == first
+    with pytest.raises(ValueError, match="with_plate names"):
+        run_verification(setup, tmp_path, solvers, [StaticCase("surge", -0.010)], with_plate=["nope"])
+    assert verification.PLATE_FRAME_INDEX > 10 * setup.frames_per_pose
 
 
 def test_an_unknown_solver_suffix_is_refused_with_its_name(tmp_path):

@@ -103,3 +103,35 @@ def test_smoothed_copy_is_written_beside_the_raw_file(small_clip, tmp_path):
     raw, smooth = read_motions(out), read_motions(tmp_path / "m.smoothed.csv")
     assert len(raw) == len(smooth) and "smoothing" not in raw.meta and "RTS" in smooth.meta["smoothing"]
     assert not np.array_equal(raw.motions, smooth.motions)
+
+
+def test_process_with_a_background_plate_measures_a_still_scene(tmp_path):
+    """A still cube on a textured floor, and the floor filmed without it: `--background`
+    measures every frame, the still cube stays within 0.5 mm and 0.05 deg of the reference
+    frame, and a plate of another size is refused by the option's name."""
+    from dataclasses import replace
+
+    import cv2
+
+    from vesselmotion.bench.verification import VerificationSetup, verification_scene
+    from vesselmotion.synth.render import RenderOptions
+    from vesselmotion.synth.writer import render_static
+
+    setup = VerificationSetup(resolution_wh=(960, 540), distance_m=1.2, aim_m=(0.0, 0.0, 0.0), seed=3)
+    scene = verification_scene(setup)
+    render_static(scene, np.zeros((4, 6)), tmp_path / "still", RenderOptions(seed=3))
+    render_static(replace(scene, bodies=()), np.zeros((3, 6)), tmp_path / "plate", RenderOptions(seed=4))
+    base = ["process", str(tmp_path / "still" / "image_*.png"), "--fps", "1", "--camera",
+            str(tmp_path / "still" / "camera.json"), "--vessel", str(tmp_path / "still" / "vessel.json"),
+            "--viewing-side", setup.viewing_side, "--quiet"]
+    out = tmp_path / "m.csv"
+    res = _run([*base, "--out", str(out), "--background", str(tmp_path / "plate")])
+    assert res.exit_code == 0, res.output
+    assert "4 measured" in res.output
+    m = read_motions(out)
+    assert np.abs(m.motions[:, :3]).max() < 5e-4 and np.abs(m.motions[:, 3:]).max() < 0.05
+    small = tmp_path / "small.png"
+    cv2.imwrite(str(small), np.zeros((100, 200), np.uint8))
+    res = CliRunner().invoke(main, [*base, "--out", str(tmp_path / "x.csv"), "--background", str(small)])
+    assert res.exit_code == 2 and "--background" in res.output and "200x100 px" in res.output
+    assert not (tmp_path / "x.csv").exists()

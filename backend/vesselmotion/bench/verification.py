@@ -31,11 +31,17 @@ test is well posed for a symmetric cube and the cube stays fully in view:
 
 :func:`in_frame` checks that every pose keeps all 8 corners inside the image; a pose that
 does not is marked in the table.
+
+A solver may be measured with a background plate (``run_verification``'s ``with_plate``, the
+CLI's ``+plate`` rows): the floor rendered without the cube, with its own sensor noise, as
+many frames as a pose has, averaged, as a laboratory films its basin with the model out of
+view and hands it to ``process --background``.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
@@ -50,7 +56,7 @@ from ..motion.series import DOFS
 from ..motion.transforms import invert_transform
 from ..synth.motions import T_earth_from_vessel
 from ..synth.presets import FLOOR_TEXTURE, look_at, single_cube_scene
-from ..synth.render import RenderOptions
+from ..synth.render import FrameRenderer, RenderOptions
 from ..synth.scene import Scene
 from ..synth.truth import truth_points
 from ..synth.writer import H264Writer, render_static, seed_from_truth
@@ -240,14 +246,15 @@ class ImageResult:
 
 def measure_image(image: np.ndarray | None, camera: CameraModel, vessel,
                   solvers: dict[str, SolverConfig | TrackerConfig], detect: DetectConfig,
-                  seed_targets: dict | None = None) -> dict[str, ImageResult]:
+                  seed_targets: dict | None = None, backgrounds: dict | None = None) -> dict[str, ImageResult]:
     """Measure one image on its own with each solver: unaided detection, then tracker initialisation.
 
     ``solvers`` maps a label to a :class:`SolverConfig` (default tracking) or a whole
     :class:`TrackerConfig` (e.g. with the model-based refinement); ``image`` None
     (undecodable) fails every solver. ``seed_targets`` (``{target: {point: (x, y)}}``, an
     operator's clicks): used when the detector refuses the image, as an operator would seed
-    it; such results are marked ``seeded``.
+    it; such results are marked ``seeded``. ``backgrounds``, optional: label -> a background
+    plate (the scene without the cube) for the solvers measured with one.
     """
     if image is None:
         return {label: ImageResult("decode_error", reason="the frame could not be decoded") for label in solvers}
@@ -262,7 +269,7 @@ def measure_image(image: np.ndarray | None, camera: CameraModel, vessel,
     for label, solver in solvers.items():
         try:
             config = solver if isinstance(solver, TrackerConfig) else TrackerConfig(solver=solver)
-            m = VesselTracker(camera, vessel, config).initialise(image, targets)
+            m = VesselTracker(camera, vessel, config, (backgrounds or {}).get(label)).initialise(image, targets)
         except TrackingError as err:
             out[label] = ImageResult("lost", reason=f"tracker: {err}", seeded=seeded)
             continue
@@ -373,8 +380,44 @@ def _reference_error(ref: ImageResult, scene: Scene) -> np.ndarray | None:
     return motions_from_poses(T_ev[None], np.eye(4))[0]
 
 
-def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: Path) -> list[np.ndarray | None]:
-    """Render (or re-use) the images and return them greyscale, decoded from the clip for "h264"."""
+#: The background plate's frames take their sensor noise from frame indices from here on,
+#: apart from every pose's frames.
+PLATE_FRAME_INDEX = 1_000_000
+
+
+def _render_plate(setup: VerificationSetup, scene: Scene, folder: Path) -> np.ndarray:
+    """Render (or re-use) the background plate, the scene without the cube: as many frames
+    as a pose has, each with its own sensor noise (encoded as a clip for "h264"), averaged
+    by :func:`~vesselmotion.ingest.background.read_background` as ``process --background``
+    reads one."""
+    from ..ingest.background import read_background
+
+    plate_dir = folder / "plate"
+    stamp = plate_dir / "plate-params.json"
+    params = asdict(setup)
+    params.pop("seed_refused")
+    n = int(setup.frames_per_pose)
+    if not (stamp.exists() and json.loads(stamp.read_text()) == json.loads(json.dumps(params))):
+        plate_dir.mkdir(parents=True, exist_ok=True)
+        for old in plate_dir.glob("image_*.png"):
+            old.unlink()
+        renderer = FrameRenderer(replace(scene, bodies=()), RenderOptions(seed=setup.seed, supersample=setup.supersample))
+        empty = np.eye(4)
+        for k in range(n):
+            rgb = renderer.finish(renderer.render(empty, 0.0), PLATE_FRAME_INDEX + k)
+            cv2.imwrite(str(plate_dir / f"image_{k:04d}.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        if setup.codec == "h264":
+            with H264Writer(plate_dir / "video.mp4", setup.resolution_wh, Fraction(1), setup.crf) as video:
+                for k in range(n):
+                    video.write(cv2.cvtColor(cv2.imread(str(plate_dir / f"image_{k:04d}.png")), cv2.COLOR_BGR2RGB))
+        stamp.write_text(json.dumps(params))
+    spec = plate_dir / "video.mp4" if setup.codec == "h264" else plate_dir / "image_*.png"
+    return read_background(spec, setup.resolution_wh, max_frames=n)
+
+
+def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: Path) -> Iterator[np.ndarray | None]:
+    """Render (or re-use) the images and yield them greyscale, decoded from the clip for "h264"
+    (one at a time: a run of many frames per pose need not hold them all)."""
     stamp = folder / "bench-params.json"
     params = {**asdict(setup), "poses": poses.tolist()}
     params.pop("seed_refused")  # how the images are measured, not what they show
@@ -391,11 +434,12 @@ def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: P
 
     spec, fps = (folder / "video.mp4", None) if setup.codec == "h264" else (folder / "image_*.png", 1.0)
     with open_source(spec, fps) as src:
-        return [frame.image for frame in src]
+        for frame in src:
+            yield frame.image
 
 
 def run_verification(setup: VerificationSetup, folder, solvers: dict[str, SolverConfig | TrackerConfig],
-                     cases=None) -> list[SolverReport]:
+                     cases=None, with_plate=()) -> list[SolverReport]:
     """Render the reference and every case's pose, measure each image, and compare with the truth.
 
     Parameters
@@ -407,6 +451,9 @@ def run_verification(setup: VerificationSetup, folder, solvers: dict[str, Solver
         Label -> solver (or whole tracking configuration); every image is measured with each.
     cases : sequence of StaticCase, optional
         Defaults to :func:`static_cases` (the study's 24 tests).
+    with_plate : collection of str
+        Labels of ``solvers`` measured with a background plate (the scene without the cube,
+        :func:`_render_plate`), as ``process --background`` measures.
     """
     cases = static_cases() if cases is None else tuple(cases)
     scene = verification_scene(setup)
@@ -414,15 +461,23 @@ def run_verification(setup: VerificationSetup, folder, solvers: dict[str, Solver
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     n = int(setup.frames_per_pose)
-    images = _render(setup, scene, np.repeat(poses, n, axis=0), folder)
-    if len(images) != poses.shape[0] * n:
-        raise RuntimeError(f"{folder}: rendered {poses.shape[0] * n} frames but read back {len(images)} images")
+    unknown = sorted(set(with_plate) - set(solvers))
+    if unknown:
+        raise ValueError(f"with_plate names {unknown}, which are not among the solvers {sorted(solvers)}")
+    plate = _render_plate(setup, scene, folder) if with_plate else None
+    backgrounds = {label: plate for label in with_plate}
     detect = DetectConfig(labelling=LabellingConfig(viewing_side=setup.viewing_side, max_tilt_deg=_MAX_TILT_DEG))
     seeds = _operator_seeds(scene, np.repeat(poses, n, axis=0), setup.seed) if setup.seed_refused else None
-    measured = [measure_image(img, scene.camera, scene.vessel, solvers, detect, None if seeds is None else seeds[k])
-                for k, img in enumerate(images)]
-    per_image = [{label: mean_result([m[label] for m in measured[k * n:(k + 1) * n]]) for label in solvers}
-                 for k in range(poses.shape[0])]
+    per_image, frames, count = [], [], 0
+    for k, img in enumerate(_render(setup, scene, np.repeat(poses, n, axis=0), folder)):
+        frames.append(measure_image(img, scene.camera, scene.vessel, solvers, detect,
+                                    None if seeds is None else seeds[k], backgrounds))
+        count += 1
+        if len(frames) == n:  # one pose's frames: their mean pose
+            per_image.append({label: mean_result([m[label] for m in frames]) for label in solvers})
+            frames = []
+    if count != poses.shape[0] * n:
+        raise RuntimeError(f"{folder}: rendered {poses.shape[0] * n} frames but read back {count} images")
     view = in_frame(scene, poses)
     reports = []
     for label in solvers:

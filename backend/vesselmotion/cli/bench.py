@@ -144,11 +144,14 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
 @click.option("--crf", type=click.IntRange(0, 51), default=18, show_default=True, help="H.264 quality (--codec h264).")
 @click.option("--workdir", type=click.Path(file_okay=False), default="data/bench/verification", show_default=True,
               help="Where the images are rendered (re-used when the set-up matches).")
-@click.option("--solvers", default=f"{DEFAULT_SOLVER},{DEFAULT_SOLVER}+edges,{DEFAULT_SOLVER}+still,posit",
+@click.option("--solvers",
+              default=f"{DEFAULT_SOLVER},{DEFAULT_SOLVER}+edges,{DEFAULT_SOLVER}+still,{DEFAULT_SOLVER}+plate,posit",
               show_default=True,
               help="Comma-separated solvers to compare (posit without refinement: the study's; a '+edges' "
                    "suffix adds the model-based refinement on the edge lines, as process --model-refine; "
-                   "'+still' measures with the still-image settings, as process --still).")
+                   "'+still' measures with the still-image settings, as process --still; '+plate' with the "
+                   "refinement and a background plate, the floor rendered without the cube, as "
+                   "process --background).")
 @click.option("--frames-per-pose", type=click.IntRange(min=1), default=1, show_default=True,
               help="Frames of each still pose, measured as their mean pose (1: one photograph, as the study).")
 @click.option("--seed-refused/--no-seed-refused", default=True, show_default=True,
@@ -169,16 +172,19 @@ def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose
     setup = VerificationSetup(resolution_wh=wh, seed=seed, codec=codec, crf=crf, frames_per_pose=frames_per_pose,
                               seed_refused=seed_refused, supersample=supersample,
                               **({} if floor_texture is None else {"floor_texture": floor_texture}))
-    configs = {}
+    configs, plated = {}, []
     for spec in [s.strip() for s in solvers.split(",") if s.strip()]:
         name, _, extra = spec.partition("+")
-        if extra not in ("", "edges", "still"):
-            raise click.BadParameter(f"{spec!r}: a solver name, optionally with '+edges' or '+still'",
+        if extra not in ("", "edges", "still", "plate"):
+            raise click.BadParameter(f"{spec!r}: a solver name, optionally with '+edges', '+still' or '+plate'",
                                      param_hint="--solvers")
         label = name + ("+lm+weighted" if name != "posit" else " (the study's)")
         solver = SolverConfig(method=name, refine=name != "posit")
         if extra == "still":
             configs[label + " + edge refinement, still-image settings"] = TrackerConfig(solver=solver, still=True)
+        elif extra == "plate":
+            plated.append(label + " + edge refinement, background plate")
+            configs[plated[-1]] = TrackerConfig(solver=solver, model_refine=True)
         elif extra:
             configs[label + " + edge refinement"] = TrackerConfig(solver=solver, model_refine=True)
         else:
@@ -188,4 +194,4 @@ def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose
                               + (f"-ss{supersample}" if supersample > 1 else "")
                               + (f"-floor{setup.floor_texture:g}"
                                  if setup.floor_texture != VerificationSetup.floor_texture else ""))
-    click.echo(format_report(run_verification(setup, folder, configs), setup))
+    click.echo(format_report(run_verification(setup, folder, configs, with_plate=plated), setup))

@@ -14,6 +14,7 @@ from ..formats.camera import read_camera
 from ..formats.motions import write_motions
 from ..formats.seed import read_seed
 from ..formats.vessel import read_vessel
+from ..ingest.background import read_background
 from ..ingest.pipeline import measure_source, series_from_records
 from ..ingest.sources import open_source
 from ..motion.froude import to_prototype
@@ -86,6 +87,11 @@ class _Progress:
 @click.option("--still", is_flag=True,
               help="Still-image settings, for photographs or a model held still (static tests): the edge "
                    "refinement with low-contrast edges counting less. Worse on video.")
+@click.option("--background", "background_spec", type=click.Path(exists=True),
+              help="A background plate: the scene without the targets (one image, or a video, folder or glob "
+                   "whose frames are averaged), filmed from the same camera position. The silhouettes' edges "
+                   "are corrected for the background's texture; implies --model-refine. For a still floor or "
+                   "basin (static tests), not for moving water.")
 @click.option("--prototype", is_flag=True, help="Write prototype values (Froude, the vessel's scale).")
 @click.option("--reference", "reference", default="first", show_default=True,
               help="Zero of the motions: first | time:T | mean:T:W (seconds).")
@@ -98,7 +104,7 @@ class _Progress:
                    "the data's scale (>= 3.2 x the highest wave frequency keeps it within 1 %); the raw file is unchanged.")
 @click.option("--quiet", is_flag=True, help="No progress line.")
 def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_path, fmt, solver, no_refine,
-            model_refine, still, prototype, reference, fps, start_s, end_s, step, smooth_hz, quiet):
+            model_refine, still, background_spec, prototype, reference, fps, start_s, end_s, step, smooth_hz, quiet):
     """Measure the six motions of the vessel in INPUT (a video file, image folder or glob)."""
     ref = parse_reference(reference)
     camera = read_camera(camera_path)
@@ -110,7 +116,13 @@ def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_p
         raise click.BadParameter(str(err), param_hint="--viewing-side") from err
     is_posit = solver == "posit"
     config = TrackerConfig(solver=SolverConfig(method=solver, refine=not (no_refine or is_posit)),
-                           model_refine=model_refine, still=still)
+                           model_refine=model_refine or background_spec is not None, still=still)
+    background = None
+    if background_spec is not None:
+        try:
+            background = read_background(background_spec, camera.image_size_wh)
+        except VesselMotionError as err:
+            raise click.BadParameter(str(err), param_hint="--background") from err
     t0 = time.perf_counter()
     lost = 0
     with open_source(input_spec, fps=fps, start_s=start_s, end_s=end_s, step=step) as src:
@@ -125,7 +137,7 @@ def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_p
             bar.update(n_done, lost)
 
         try:
-            records = measure_source(src, camera, vessel, seed, config, on_record, detect)
+            records = measure_source(src, camera, vessel, seed, config, on_record, detect, background)
         finally:
             bar.close()
     wall = time.perf_counter() - t0

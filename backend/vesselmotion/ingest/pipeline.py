@@ -73,7 +73,7 @@ class FrameRecord:
 
 def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed | None,
                    config: TrackerConfig | None = None,
-                   detect: DetectConfig | None = None) -> Iterator[FrameRecord]:
+                   detect: DetectConfig | None = None, background: np.ndarray | None = None) -> Iterator[FrameRecord]:
     """Track the vessel through ``frames`` (objects with index, t_s, image, status).
 
     With a seed the tracker starts at ``seed.frame`` (earlier frames are reported
@@ -81,6 +81,8 @@ def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: 
     frame, which then serves as the seed: the vessel's ArUco markers when it has any
     (:func:`~vesselmotion.vision.detect_markers.detect_markers`), else its cuboids
     (:func:`~vesselmotion.vision.detect_cuboid.detect_vessel`, configured by ``detect``).
+    ``background``, optional: a still scene's background plate
+    (:func:`~vesselmotion.ingest.background.read_background`), for the tracker.
 
     Raises
     ------
@@ -88,7 +90,7 @@ def measure_frames(frames: Iterable, camera: CameraModel, vessel: Vessel, seed: 
         The seed frame is missing or undecodable, its targets cannot be measured, or the
         unaided detection cannot find or unambiguously label the targets.
     """
-    tracker = VesselTracker(camera, vessel, config)
+    tracker = VesselTracker(camera, vessel, config, background)
     started = False
     for fr in frames:
         if seed is not None and fr.index < seed.frame:
@@ -170,7 +172,7 @@ def mark_before_health_events(records: Iterable[FrameRecord], hold: int) -> Iter
 def measure_source(source: Iterable, camera: CameraModel, vessel: Vessel, seed: Seed | None,
                    config: TrackerConfig | None = None,
                    on_record: Callable[[FrameRecord, int], None] | None = None,
-                   detect: DetectConfig | None = None) -> list[FrameRecord]:
+                   detect: DetectConfig | None = None, background: np.ndarray | None = None) -> list[FrameRecord]:
     """Measure a whole frame source, decoding in a background thread.
 
     ``on_record(record, n_done)`` is called after each frame (progress reporting). Frames
@@ -178,7 +180,7 @@ def measure_source(source: Iterable, camera: CameraModel, vessel: Vessel, seed: 
     (:func:`mark_before_health_events`).
     """
     records: list[FrameRecord] = []
-    measured = measure_frames(prefetched(source), camera, vessel, seed, config, detect)
+    measured = measure_frames(prefetched(source), camera, vessel, seed, config, detect, background)
     for rec in mark_before_health_events(measured, health_hold(config)):
         records.append(rec)
         if on_record is not None:

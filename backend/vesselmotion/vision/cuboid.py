@@ -139,6 +139,26 @@ class ViewPlanner:
             out = self._views[key] = self._build(visible, slivers)
         return out
 
+    def silhouette_faces(self, R_cam_from_vessel, t_cam_from_vessel, edges) -> list[tuple[str, ...] | None]:
+        """Per edge (point-name pair), the one face turned towards the camera that it borders,
+        as a point-name cycle, when it is a silhouette (the background lies beyond it); None
+        when two faces turned towards the camera share it (the target on both sides), or
+        none does (declared edges without a surface)."""
+        if not self.faces:
+            return [None] * len(edges)
+        R = np.asarray(R_cam_from_vessel, dtype=float)
+        t = np.asarray(t_cam_from_vessel, dtype=float)
+        n = self._normal @ R.T
+        c = self._centre @ R.T + t
+        front = np.einsum("ij,ij->i", n, c) < 0
+        out: list[tuple[str, ...] | None] = []
+        for a, b in edges:
+            key = frozenset((a, b))
+            faces = [f for i, f in enumerate(self.faces)
+                     if front[i] and any(frozenset(p) == key for p in zip(f, f[1:] + f[:1]))]
+            out.append(faces[0] if len(faces) == 1 else None)
+        return out
+
     def _build(self, visible: tuple[int, ...], slivers: tuple[int, ...]) -> CuboidView:
         target, faces = self.target, self.faces
         edge_set = _face_edges(faces, visible)

@@ -14,6 +14,12 @@ on undistorted points. Beside a face seen nearly edge-on (a sliver a few pixels 
 far edge would lie inside the centroid window) the edge point comes from a model of two
 blurred steps fitted to the pixels instead (:mod:`~vesselmotion.vision.two_step`).
 
+A still scene can also come with a background plate, the scene without the target: then the
+profile across each silhouette is cleared of the background's texture before its centroid is
+taken (:func:`_background_corrected`). Beside a low-contrast silhouette (a dark side face on
+a textured floor) that texture moves the edge by the same 0.07-0.12 px in every frame, which
+averaging frames cannot remove; with the plate it moved by 0.001-0.006 px.
+
 Coordinates: raw pixels as in formats.md (origin at the centre of the top-left pixel);
 "undistorted pixels" are those of an ideal camera with the same matrix K and no distortion.
 """
@@ -277,12 +283,13 @@ def _profile_maps(xy: np.ndarray, normal: np.ndarray, k: np.ndarray) -> tuple[np
 
 
 def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius_px: float,
-                   polarity: np.ndarray, half=None):
+                   polarity: np.ndarray, half=None, background=None, outside=None):
     """Sub-pixel gradient peak along each profile (coarse peak, then centroid).
 
     Returns (offset_px (M,), strength (M,), sign (M,), valid (M,)). ``polarity`` (M,) is
     +1/-1 where the edge's sign is known, 0 where any sign is accepted. ``half`` (M,),
-    optional: each sample's centroid half-width (:func:`_centroid_offsets`).
+    optional: each sample's centroid half-width (:func:`_centroid_offsets`); ``background``
+    and ``outside``: see :func:`_centroid_offsets`.
     """
     r = int(np.ceil(radius_px)) + 2  # +1 for the gradient, +1 for the peak test
     k = np.arange(-r, r + 1, dtype=np.float32)
@@ -316,7 +323,7 @@ def _profile_peaks(image: np.ndarray, xy: np.ndarray, normal: np.ndarray, radius
     jj = j + lo
     sign = np.where(sign_known, polarity, np.sign(g[rows, jj]))
     coarse = (jj - centre).astype(np.float32)
-    offset = _centroid_offsets(image, xy, normal, coarse, sign, half)
+    offset = _centroid_offsets(image, xy, normal, coarse, sign, half, background, outside)
     return offset.astype(float), np.maximum(gs[rows, jj], 1e-3).astype(float), sign, valid
 
 
@@ -341,7 +348,7 @@ _INV2 = np.float32(-0.5 / CENTROID_WINDOW_SIGMA_PX**2)
 _WINDOW0 = (np.exp(_KK * _KK * _INV2) * (np.abs(_KK) <= CENTROID_HALF_PX)).astype(np.float32)
 
 
-def _centroid_offsets(image, xy, normal, coarse, sign, half=None):
+def _centroid_offsets(image, xy, normal, coarse, sign, half=None, background=None, outside=None):
     """Edge positions (px along the normal): gradient centroids under a window centred on them.
 
     Why this estimator. A centroid over a window fixed around the coarse (whole-pixel) peak,
@@ -366,11 +373,93 @@ def _centroid_offsets(image, xy, normal, coarse, sign, half=None):
 
     ``half`` (M,), optional: per-sample half-widths <= CENTROID_HALF_PX (narrower near an
     acute corner, :class:`EdgeSearch` ``corner_gap_px``), the window's sigma scaled with them.
+
+    ``background`` (H, W) float32, optional: the scene without the target (a background
+    plate), and ``outside`` (M,): +1 or -1, the side of each sample's normal where the
+    background lies (a silhouette), 0 where the target lies on both sides. Those samples'
+    profiles are corrected for the background's texture (:func:`_background_corrected`)
+    and measured again from the first estimate.
     """
     c0 = coarse.astype(np.float32)
     base = xy + normal * c0[:, None]
     mx, my = _profile_maps(base, normal, _K)
     prof = cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+    d, var = _centroid_steps(prof, c0, sign, half)
+    if background is None or outside is None:
+        return c0 + d
+    side = np.asarray(outside, dtype=np.float32)
+    sil = np.flatnonzero(side != 0)
+    if sil.size == 0:
+        return c0 + d
+    plate = cv2.remap(background, mx[sil], my[sil], cv2.INTER_LINEAR,
+                      borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+    sigma = _blur_sigma(var[sil], half if half is None else np.asarray(half)[sil])
+    prof[sil] = _background_corrected(prof[sil], plate, _K[None, :] - d[sil, None], side[sil], sigma)
+    d2, _ = _centroid_steps(prof[sil], c0[sil], np.asarray(sign)[sil], None if half is None else np.asarray(half)[sil])
+    d[sil] = d2
+    return c0 + d
+
+
+def _ndtr(x: np.ndarray) -> np.ndarray:
+    """The standard normal CDF (Abramowitz & Stegun 7.1.26 for erf: error < 1.5e-7)."""
+    z = np.abs(x) / np.sqrt(2.0)
+    t = 1.0 / (1.0 + 0.3275911 * z)
+    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
+    erf = 1.0 - poly * np.exp(-z * z)
+    return 0.5 * (1.0 + np.sign(x) * erf)
+
+
+def _blur_sigma(var: np.ndarray, half=None) -> float:
+    """The edges' blur (Gaussian sigma, px) from the centroids' weighted gradient variances:
+    a Gaussian profile of variance s^2 under the Gaussian window (sigma_w) has weighted
+    variance s^2 sigma_w^2 / (s^2 + sigma_w^2). One value for the image (the camera's
+    blur), the median over the full-window samples, within [0.3, 2] px."""
+    v = np.asarray(var, dtype=float)
+    if half is not None:
+        v = v[np.asarray(half) >= CENTROID_HALF_PX] if np.any(np.asarray(half) >= CENTROID_HALF_PX) else v
+    vw = CENTROID_WINDOW_SIGMA_PX**2
+    v = v[np.isfinite(v) & (v > 0) & (v < 0.95 * vw)]
+    if v.size == 0:
+        return BACKGROUND_BLUR_PX
+    s2 = float(np.median(v * vw / (vw - v)))
+    return float(np.clip(np.sqrt(s2), 0.3, 2.0))
+
+
+#: The blur assumed when the profiles do not tell it (px, Gaussian sigma).
+BACKGROUND_BLUR_PX = 0.8
+
+
+def _background_corrected(prof: np.ndarray, plate: np.ndarray, u: np.ndarray, side: np.ndarray,
+                          sigma: float) -> np.ndarray:
+    """A silhouette's profile with the background's texture taken out.
+
+    Across a silhouette the image is the target's face F where it covers the pixel and the
+    background f elsewhere, both blurred by the camera (G, sigma): I = G*(F (1 - H) + f H),
+    H the background's side. With a background plate P = G*f (the scene without the
+    target) and f locally linear (f0 + f1 x; G*(x H) = x G*H + sigma^2 (G*H)'), that is
+
+        I = F (1 - B) + P B + s f1 sigma^2 N(x; sigma),   B = Phi(s x / sigma),
+
+    B the blurred background fraction, s = +1 where the background lies along +x, N the
+    Gaussian. The texture is what P adds beyond its value at the edge: the profile less
+    ``(P - P(0)) B + s f1 sigma^2 N`` is that of the same edge against a uniform background
+    of P(0), whose gradient is symmetric about the edge (f1 is P's slope at the edge).
+    ``u`` (M, K): the profile's positions relative to the first estimate of the edge.
+    """
+    s = side[:, None]
+    bg = _ndtr(s * u / sigma).astype(np.float32)
+    near = (np.abs(u) <= 1.5).astype(np.float32)
+    cnt = np.maximum(near.sum(axis=1), 1.0)
+    um = (u * near).sum(axis=1) / cnt
+    pm = (plate * near).sum(axis=1) / cnt
+    du = (u - um[:, None]) * near
+    f1 = (du * (plate - pm[:, None])).sum(axis=1) / np.maximum((du * du).sum(axis=1), 1e-6)
+    p0 = pm - f1 * um  # the plate's linear fit at u = 0, the edge
+    gauss = np.exp(-0.5 * (u / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi))
+    return prof - (plate - p0[:, None]) * bg - (s[:, 0] * f1)[:, None] * sigma**2 * gauss
+def _centroid_steps(prof: np.ndarray, c0: np.ndarray, sign, half=None):
+    """The centroid's two steps on profiles sampled at ``_K`` about ``c0``: the offsets
+    from ``c0`` (M,) and the last step's weighted gradient variances (M,)."""
     g = prof[:, 2 * _N:] - prof[:, :-2 * _N]
     g *= (0.5 * np.asarray(sign, dtype=np.float32))[:, None]
     # The gradient keeps its sign: the background's texture and the sensor's noise add
@@ -414,7 +503,7 @@ def _centroid_offsets(image, xy, normal, coarse, sign, half=None):
         var = (wu * u).sum(axis=1) / sw - delta * delta
         delta /= np.clip(1 - var / var_window, 1 / 3, 1)
         d = np.clip(d + delta, -CENTROID_CAP_PX, CENTROID_CAP_PX)
-    return c0 + d
+    return d, var
 
 
 def _fit_lines(pts: np.ndarray, w: np.ndarray, seg: np.ndarray, n_seg: int):
@@ -439,7 +528,8 @@ def _fit_lines(pts: np.ndarray, w: np.ndarray, seg: np.ndarray, n_seg: int):
 
 
 def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray,
-                  search: EdgeSearch, polarity=None, crowding_cam_m=None) -> list[EdgeLine | None]:
+                  search: EdgeSearch, polarity=None, crowding_cam_m=None, background=None,
+                  outside=None) -> list[EdgeLine | None]:
     """Measure straight model edges in a raw greyscale image.
 
     Parameters
@@ -454,6 +544,14 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
         Image edges that are not measured but lie close to measured ones (camera axes,
         metres). Within ``search.crowding_clearance_px`` of them an edge point is fitted
         beside a parallel one (two steps, ``search.crowding_fit``) or not taken.
+    background : ndarray (H, W), optional
+        The scene without the target (a background plate, as ``image``: raw pixels, same
+        size), for still scenes: the silhouettes' profiles are corrected for its texture
+        (:func:`_background_corrected`).
+    outside : array-like (E,), optional
+        With ``background``: per edge +1 or -1, the side of its sample normals (the image
+        direction from its first end to its second, turned +90 deg: ``(-d_y, d_x)``) where
+        the background lies; 0 for an edge with the target on both sides.
 
     Returns
     -------
@@ -463,6 +561,12 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
     ends = np.asarray(ends_cam_m, dtype=float).reshape(-1, 2, 3)
     E = ends.shape[0]
     pol_e = np.zeros(E) if polarity is None else np.asarray(polarity, dtype=float).reshape(E)
+    if background is not None:
+        background = np.asarray(background, dtype=np.float32)
+        if background.shape != np.shape(image)[:2]:
+            raise ValueError(f"the background plate is {background.shape[1]}x{background.shape[0]} px "
+                             f"but the image {np.shape(image)[1]}x{np.shape(image)[0]} px")
+    out_e = np.zeros(E) if outside is None else np.sign(np.asarray(outside, dtype=float).reshape(E))
     xy, normal, seg, corner = sample_segments(camera, ends, search.spacing_px, search.trim_px, search.max_samples,
                                               search.corner_clearance_px, (search.min_points + 2) * search.spacing_px)
     # The centroid window's half-width: narrowed near an acute corner, clear of its other edge.
@@ -498,7 +602,8 @@ def measure_edges(image: np.ndarray, camera: CameraModel, ends_cam_m: np.ndarray
         if measure is None:
             h = half[idx]
             found = _profile_peaks(image, xy[idx], normal[idx], search.radius_px, pol_e[seg[idx]],
-                                   h if bool((h < CENTROID_HALF_PX).any()) else None)
+                                   h if bool((h < CENTROID_HALF_PX).any()) else None,
+                                   background, None if background is None else out_e[seg[idx]])
         else:
             found = measure(image, xy[idx], normal[idx], sep[idx], search.radius_px, pol_e[seg[idx]])
         offset[idx], strength[idx], sign[idx], valid[idx] = found

@@ -84,6 +84,23 @@ class CuboidMeasurer:
         P = self.target.points_m
         return np.array([[R @ P[a] + t, R @ P[b] + t] for a, b in pairs]).reshape(-1, 2, 3)
 
+    def background_sides(self, T_cam_from_vessel, view) -> np.ndarray:
+        """Per visible edge of ``view`` (E,): +1 or -1, the side of its sample normals
+        (:func:`~vesselmotion.vision.edges.measure_edges` ``outside``) where the background
+        lies beyond a silhouette; 0 where the target lies on both sides."""
+        R, t = _pose_parts(T_cam_from_vessel)
+        P = self.target.points_m
+        out = np.zeros(len(view.edges))
+        for k, ((a, b), face) in enumerate(zip(view.edges, self._planner.silhouette_faces(R, t, view.edges))):
+            if face is None:
+                continue
+            ab = self.camera.project(np.array([R @ P[a] + t, R @ P[b] + t]))
+            centre = self.camera.project((np.array([P[c] for c in face]) @ R.T + t).mean(axis=0)[None])[0]
+            d = ab[1] - ab[0]
+            normal = np.array([-d[1], d[0]])
+            out[k] = -np.sign(normal @ (centre - ab.mean(axis=0)))
+        return out
+
     def learn_polarity(self, view, lines) -> None:
         """Remember which way each measured edge's intensity steps (the first time it is seen)."""
         for e, ln in zip(view.edges, lines):
@@ -102,9 +119,13 @@ def measure_cuboids(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_fr
 
 
 def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_from_vessel,
-                         radius_px: float, with_edges: bool = True) -> tuple[list[PointObs], list[EdgeObs]]:
+                         radius_px: float, with_edges: bool = True,
+                         background=None) -> tuple[list[PointObs], list[EdgeObs]]:
     """:func:`measure_cuboids`, and (``with_edges``) every measured edge line with its model
-    edge (for :func:`~vesselmotion.vision.model_refine.refine_pose_on_edges`)."""
+    edge (for :func:`~vesselmotion.vision.model_refine.refine_pose_on_edges`).
+    ``background`` (H, W), optional: the scene without the targets (a still scene's
+    background plate), which the silhouettes are corrected for
+    (:func:`~vesselmotion.vision.edges.measure_edges`)."""
     if not measurers:
         return [], []
     plans = [m.plan(T_cam_from_vessel) for m in measurers]
@@ -114,7 +135,10 @@ def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_c
     pol = np.concatenate([p[2] for p in plans])
     crowd = np.concatenate([p[3] for p in plans])
     search = EdgeSearch(radius_px=radius_px)
-    lines = measure_edges(image, measurers[0].camera, ends, search, pol, crowd)
+    outside = None
+    if background is not None:
+        outside = np.concatenate([m.background_sides(T_cam_from_vessel, p[0]) for m, p in zip(measurers, plans)])
+    lines = measure_edges(image, measurers[0].camera, ends, search, pol, crowd, background, outside)
     out = _corners(measurers, [p[0] for p in plans], lines)
     edges: list[EdgeObs] = []
     i = 0

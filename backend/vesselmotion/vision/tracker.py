@@ -150,12 +150,31 @@ class VesselTracker:
 
     Use :meth:`initialise` on the seed's frame, then :meth:`track` on each following frame
     (or :meth:`skip` for a frame that could not be decoded).
+
+    ``background``, optional (H, W): a still scene's background plate, the scene without the
+    targets as the camera sees it (greyscale, the camera's frame size;
+    :func:`~vesselmotion.ingest.background.read_background`). The silhouettes' edge profiles
+    are then corrected for the background's texture
+    (:func:`~vesselmotion.vision.edges.measure_edges`). Only for a background that does not
+    move: a floor, a drained basin, a wall; not water.
     """
 
-    def __init__(self, camera: CameraModel, vessel: Vessel, config: TrackerConfig | None = None) -> None:
+    def __init__(self, camera: CameraModel, vessel: Vessel, config: TrackerConfig | None = None,
+                 background: np.ndarray | None = None) -> None:
         self.camera = camera
         self.vessel = vessel
         self.config = config or TrackerConfig()
+        # A still scene's background plate (the scene without the targets, greyscale, the
+        # frames' size): the silhouettes' edge profiles are corrected for its texture.
+        self.background = None
+        if background is not None:
+            bg = np.asarray(background, dtype=np.float32)
+            if bg.ndim != 2 or not np.isfinite(bg).all():
+                raise ValueError(f"the background plate must be a finite greyscale image, got shape {bg.shape}")
+            if (bg.shape[1], bg.shape[0]) != tuple(camera.image_size_wh):
+                raise ValueError(f"the background plate is {bg.shape[1]}x{bg.shape[0]} px but the camera's frames are "
+                                 f"{camera.image_size_wh[0]}x{camera.image_size_wh[1]} px")
+            self.background = bg
         # Targets with known faces (cuboids, meshed superstructures, ArUco markers' black
         # squares) are measured by their edges; points without a mesh are followed by KLT.
         edged = [t for t in vessel.targets
@@ -275,7 +294,8 @@ class VesselTracker:
     def _measure(self, image, T, radius) -> tuple[list[PointObs], list[EdgeObs]]:
         out = self.health.excluded
         cuboids = [m for m in self._cuboids if m.target.name not in out]
-        obs, edges = measure_cuboid_edges(image, cuboids, T, radius, with_edges=self._refine)
+        obs, edges = measure_cuboid_edges(image, cuboids, T, radius, with_edges=self._refine,
+                                          background=self.background)
         for k in self._klt:
             if k.target.name not in out:
                 obs.extend(k.measure(image, T))
