@@ -1,5 +1,6 @@
 """Seeded tracking against the renderer's ground truth (points and poses)."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -112,3 +113,43 @@ def test_track_before_initialise_is_an_error(small_clip):
     cam, vessel, _ = _load(small_clip)
     with pytest.raises(TrackingError, match="not been initialised"):
         VesselTracker(cam, vessel).track(np.zeros((540, 960), np.uint8))
+
+
+def test_still_settings_trim_the_corners_and_a_plate_replaces_the_contrast_weighting(tmp_path, monkeypatch):
+    """TrackerConfig.still searches the edges with the still trims and, without a background
+    plate, weights the lines by their contrast; with a plate the texture is corrected instead
+    and the weighting is off. Each measures the still cube within 0.5 mm of the truth."""
+    from dataclasses import replace
+
+    from vesselmotion.bench.verification import VerificationSetup, verification_scene
+    from vesselmotion.synth.motions import T_earth_from_vessel
+    from vesselmotion.synth.render import FrameRenderer, RenderOptions
+    from vesselmotion.synth.truth import truth_points
+    from vesselmotion.synth.writer import seed_from_truth
+    from vesselmotion.vision import tracker as tr
+
+    setup = VerificationSetup(resolution_wh=(960, 540), distance_m=1.2, aim_m=(0.0, 0.0, 0.0), seed=3)
+    scene = verification_scene(setup)
+    opts = RenderOptions(seed=3, supersample=2)
+    r = FrameRenderer(scene, opts)
+    T = T_earth_from_vessel(np.zeros((1, 6)))[0]
+    img = cv2.cvtColor(r.finish(r.render(T, 0.0), 0), cv2.COLOR_RGB2GRAY)
+    rb = FrameRenderer(replace(scene, bodies=()), opts)
+    plate = np.mean([cv2.cvtColor(rb.finish(rb.render(T, 0.0), 100 + k), cv2.COLOR_RGB2GRAY) for k in range(4)], axis=0)
+    seed = seed_from_truth(truth_points(scene, T), 0, np.random.default_rng(0)).targets
+    searches, contrasts = [], []
+    real_m, real_r = tr.measure_cuboid_edges, tr.refine_pose_on_edges
+    monkeypatch.setattr(tr, "measure_cuboid_edges", lambda *a, **k: searches.append(k.get("search")) or real_m(*a, **k))
+    monkeypatch.setattr(tr, "refine_pose_on_edges", lambda *a, **k: contrasts.append(k.get("contrast_px")) or real_r(*a, **k))
+    truth_T = scene.T_cam_from_earth @ T
+    for background, contrast in ((None, tr.STILL_CONTRAST_PX), (plate, 0.0)):
+        searches.clear()
+        contrasts.clear()
+        m = tr.VesselTracker(scene.camera, scene.vessel, tr.TrackerConfig(still=True), background).initialise(img, seed)
+        assert m.status == "ok"
+        assert np.linalg.norm(m.T_cam_from_vessel[:3, 3] - truth_T[:3, 3]) < 5e-4
+        assert searches and all(s.trim_px == tr.STILL_TRIM_PX and s.corner_clearance_px == tr.STILL_CORNER_CLEARANCE_PX
+                                for s in searches)
+        assert contrasts and set(contrasts) == {contrast}
+    with pytest.raises(ValueError, match="plate is 10x10 px but the camera's frames are 960x540"):
+        tr.VesselTracker(scene.camera, scene.vessel, tr.TrackerConfig(still=True), np.zeros((10, 10)))

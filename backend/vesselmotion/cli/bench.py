@@ -149,9 +149,8 @@ def accuracy(duration_s, resolution, seed, crf, lab_crf, workdir, solvers, quick
               show_default=True,
               help="Comma-separated solvers to compare (posit without refinement: the study's; a '+edges' "
                    "suffix adds the model-based refinement on the edge lines, as process --model-refine; "
-                   "'+still' measures with the still-image settings, as process --still; '+plate' with the "
-                   "refinement and a background plate, the floor rendered without the cube, as "
-                   "process --background).")
+                   "'+still' measures with the still-image settings, as process --still; '+plate' with them "
+                   "and a background plate, the floor rendered without the cube, as process --background).")
 @click.option("--frames-per-pose", type=click.IntRange(min=1), default=1, show_default=True,
               help="Frames of each still pose, measured as their mean pose (1: one photograph, as the study).")
 @click.option("--seed-refused/--no-seed-refused", default=True, show_default=True,
@@ -183,8 +182,8 @@ def verification(resolution, seed, codec, crf, workdir, solvers, frames_per_pose
         if extra == "still":
             configs[label + " + edge refinement, still-image settings"] = TrackerConfig(solver=solver, still=True)
         elif extra == "plate":
-            plated.append(label + " + edge refinement, background plate")
-            configs[plated[-1]] = TrackerConfig(solver=solver, model_refine=True)
+            plated.append(label + " + edge refinement, still-image settings, background plate")
+            configs[plated[-1]] = TrackerConfig(solver=solver, still=True)
         elif extra:
             configs[label + " + edge refinement"] = TrackerConfig(solver=solver, model_refine=True)
         else:

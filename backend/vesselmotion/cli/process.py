@@ -86,12 +86,14 @@ class _Progress:
               help="Refine each pose on the measured edge lines (model-based; see `bench accuracy`).")
 @click.option("--still", is_flag=True,
               help="Still-image settings, for photographs or a model held still (static tests): the edge "
-                   "refinement with low-contrast edges counting less. Worse on video.")
+                   "refinement, edges sampled further from their corners, low-contrast edges counting less. "
+                   "Worse on video.")
 @click.option("--background", "background_spec", type=click.Path(exists=True),
               help="A background plate: the scene without the targets (one image, or a video, folder or glob "
                    "whose frames are averaged), filmed from the same camera position. The silhouettes' edges "
-                   "are corrected for the background's texture; implies --model-refine. For a still floor or "
-                   "basin (static tests), not for moving water.")
+                   "are corrected for the background's texture; implies --still (without its contrast "
+                   "weighting, which the plate makes unnecessary). For a still floor or basin (static tests), "
+                   "not for moving water.")
 @click.option("--prototype", is_flag=True, help="Write prototype values (Froude, the vessel's scale).")
 @click.option("--reference", "reference", default="first", show_default=True,
               help="Zero of the motions: first | time:T | mean:T:W (seconds).")
@@ -116,7 +118,7 @@ def process(input_spec, camera_path, vessel_path, seed_path, viewing_side, out_p
         raise click.BadParameter(str(err), param_hint="--viewing-side") from err
     is_posit = solver == "posit"
     config = TrackerConfig(solver=SolverConfig(method=solver, refine=not (no_refine or is_posit)),
-                           model_refine=model_refine or background_spec is not None, still=still)
+                           model_refine=model_refine, still=still or background_spec is not None)
     background = None
     if background_spec is not None:
         try:

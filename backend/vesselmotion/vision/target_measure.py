@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -119,13 +119,14 @@ def measure_cuboids(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_fr
 
 
 def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_cam_from_vessel,
-                         radius_px: float, with_edges: bool = True,
-                         background=None) -> tuple[list[PointObs], list[EdgeObs]]:
+                         radius_px: float, with_edges: bool = True, background=None,
+                         search: EdgeSearch | None = None) -> tuple[list[PointObs], list[EdgeObs]]:
     """:func:`measure_cuboids`, and (``with_edges``) every measured edge line with its model
     edge (for :func:`~vesselmotion.vision.model_refine.refine_pose_on_edges`).
     ``background`` (H, W), optional: the scene without the targets (a still scene's
     background plate), which the silhouettes are corrected for
-    (:func:`~vesselmotion.vision.edges.measure_edges`)."""
+    (:func:`~vesselmotion.vision.edges.measure_edges`). ``search``, optional: how the edges
+    are searched (:class:`~vesselmotion.vision.edges.EdgeSearch`; its radius is ``radius_px``)."""
     if not measurers:
         return [], []
     plans = [m.plan(T_cam_from_vessel) for m in measurers]
@@ -134,7 +135,7 @@ def measure_cuboid_edges(image: np.ndarray, measurers: list[CuboidMeasurer], T_c
         return [], []
     pol = np.concatenate([p[2] for p in plans])
     crowd = np.concatenate([p[3] for p in plans])
-    search = EdgeSearch(radius_px=radius_px)
+    search = EdgeSearch(radius_px=radius_px) if search is None else replace(search, radius_px=radius_px)
     outside = None
     if background is not None:
         outside = np.concatenate([m.background_sides(T_cam_from_vessel, p[0]) for m, p in zip(measurers, plans)])

@@ -20,6 +20,7 @@ from ..errors import PoseError, TrackingError
 from ..motion.rotations import rotation_angle
 from ..targets import Vessel
 from .camera import CameraModel
+from .edges import EdgeSearch
 from .joint import refine_pose_weighted
 from .pose import SolverConfig, solve_pose
 from .model_refine import EdgeObs, refine_pose_on_edges
@@ -71,16 +72,20 @@ class TrackerConfig:
         (:mod:`~vesselmotion.vision.target_health`).
     still : bool
         Still-image measurement, for photographs or a model held still (the study's static
-        tests): the edge refinement on, and each edge line given a systematic uncertainty
-        of STILL_CONTRAST_PX over its contrast (``refine_pose_on_edges``' ``contrast_px``),
-        so that low-contrast silhouettes count less. In a still scene the errors that set
-        the result are those every frame repeats, and the largest is a textured background
-        beside a dark face's silhouette: its gradients move the line by about their size
-        over the edge's contrast (``bench verification``, README). On video the sensor
-        noise and compression differ from frame to frame, those edges carry information
-        the pose needs, and the default measures better (``bench accuracy``'s
-        "still-image settings" row: seeds 1 / 2, 0.465 / 0.471 mm surge RMSE against
-        0.264 / 0.371), so it is off.
+        tests). In a still scene the errors that set the result are those every frame
+        repeats, which averaging frames cannot remove, so: the edge refinement on; every
+        edge sampled further from its ends (STILL_TRIM_PX, and STILL_CORNER_CLEARANCE_PX at
+        acute corners), where the edge meeting it there bends the points by a few
+        thousandths of a pixel that change with the sub-pixel phase (``bench verification``
+        on a plain floor, 400 frames per pose: the reference pose 0.124 -> 0.004 mm off,
+        surge -10 mm 0.309 -> 0.145 mm); and, without a background plate
+        (:class:`VesselTracker` ``background``), each edge line given a systematic
+        uncertainty of STILL_CONTRAST_PX over its contrast (``refine_pose_on_edges``'
+        ``contrast_px``), so that low-contrast silhouettes, which a textured background
+        moves, count less. On video the sensor noise and compression differ from frame to
+        frame, the points near the corners and the weak edges carry information the pose
+        needs, and the default measures better (``bench accuracy``'s "still-image settings"
+        row), so it is off.
     """
 
     solver: SolverConfig = field(default_factory=SolverConfig)
@@ -98,6 +103,10 @@ class TrackerConfig:
     still: bool = False
 
 
+#: TrackerConfig.still's edge search: samples kept this far (px) from every edge's ends, and
+#: further from an acute corner (EdgeSearch.trim_px and corner_clearance_px; video: 2.5 and 3).
+STILL_TRIM_PX = 4.0
+STILL_CORNER_CLEARANCE_PX = 5.0
 #: TrackerConfig.still's systematic line uncertainty: contrast_px of refine_pose_on_edges.
 STILL_CONTRAST_PX = 1.0
 
@@ -189,6 +198,9 @@ class VesselTracker:
         # Declared edges (a hull's sheer line) count through their lines: the model-based
         # refinement runs whenever a target declares them.
         self._refine = self.config.model_refine or self.config.still or any(t.line_edges for t in vessel.targets)
+        # Still scenes trim more of each edge at its corners (STILL_TRIM_PX, STILL_CORNER_CLEARANCE_PX).
+        self._search = (EdgeSearch(trim_px=STILL_TRIM_PX, corner_clearance_px=STILL_CORNER_CLEARANCE_PX)
+                        if self.config.still else None)
         self._last: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._lost_run = 0
@@ -295,7 +307,7 @@ class VesselTracker:
         out = self.health.excluded
         cuboids = [m for m in self._cuboids if m.target.name not in out]
         obs, edges = measure_cuboid_edges(image, cuboids, T, radius, with_edges=self._refine,
-                                          background=self.background)
+                                          background=self.background, search=self._search)
         for k in self._klt:
             if k.target.name not in out:
                 obs.extend(k.measure(image, T))
@@ -334,7 +346,8 @@ class VesselTracker:
         free = [o for o in obs if o.target not in edged]
         fit = refine_pose_on_edges(
             edges, self.camera, R, t, points_m=[o.xyz_m for o in free], points_px=[o.xy_px for o in free],
-            points_sigma_px=[o.sigma_px for o in free], contrast_px=STILL_CONTRAST_PX if self.config.still else 0.0)
+            points_sigma_px=[o.sigma_px for o in free],
+            contrast_px=STILL_CONTRAST_PX if self.config.still and self.background is None else 0.0)
         X = np.array([o.xyz_m for o in obs])
         uv = np.array([o.xy_px for o in obs])
         res = np.linalg.norm(self.camera.project_pose(X, fit.R, fit.t) - uv, axis=1)
