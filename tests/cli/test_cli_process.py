@@ -125,7 +125,7 @@ def test_process_with_a_background_plate_measures_a_still_scene(tmp_path):
             str(tmp_path / "still" / "camera.json"), "--vessel", str(tmp_path / "still" / "vessel.json"),
             "--viewing-side", setup.viewing_side, "--quiet"]
     out = tmp_path / "m.csv"
-    res = _run([*base, "--out", str(out), "--background", str(tmp_path / "plate")])
+    res = _run([*base, "--out", str(out), "--background", str(tmp_path / "plate" / "image_*.png")])
     assert res.exit_code == 0, res.output
     assert "4 measured" in res.output
     m = read_motions(out)

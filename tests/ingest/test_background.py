@@ -47,6 +47,8 @@ def test_a_plate_of_another_size_or_without_a_frame_is_refused_by_name(tmp_path)
     _frames(tmp_path / "plate")
     with pytest.raises(VideoOpenError, match="plate is 64x48 px but the camera's frames are 1920x1080 px"):
         read_background(tmp_path / "plate", (1920, 1080))
+    with pytest.raises(VideoOpenError, match="missing.png: no such file or folder for the background plate"):
+        read_background(tmp_path / "missing.png")
     bad = tmp_path / "bad.png"
     bad.write_bytes(b"not a png")
     with pytest.raises(VideoOpenError, match="bad.png: the background plate could not be read as an image"):

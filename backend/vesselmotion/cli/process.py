@@ -88,7 +88,7 @@ class _Progress:
               help="Still-image settings, for photographs or a model held still (static tests): the edge "
                    "refinement, edges sampled further from their corners, low-contrast edges counting less. "
                    "Worse on video.")
-@click.option("--background", "background_spec", type=click.Path(exists=True),
+@click.option("--background", "background_spec", type=str,
               help="A background plate: the scene without the targets (one image, or a video, folder or glob "
                    "whose frames are averaged), filmed from the same camera position. The silhouettes' edges "
                    "are corrected for the background's texture; implies --still (without its contrast "

@@ -39,6 +39,8 @@ def read_background(spec, image_size_wh: tuple[int, int] | None = None, max_fram
     """
     text = str(spec)
     path = Path(text)
+    if not path.exists() and not any(c in text for c in "*?["):
+        raise VideoOpenError(f"{text}: no such file or folder for the background plate")
     if path.suffix.lower() in IMAGE_SUFFIXES and path.is_file():
         img = cv2.imread(text, cv2.IMREAD_GRAYSCALE)
         if img is None:
