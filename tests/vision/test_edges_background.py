@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from vesselmotion.vision.camera import CameraModel
-from vesselmotion.vision.edges import EdgeSearch, _background_corrected, _ndtr, _profile_peaks, measure_edges
+from scipy.special import ndtr
+
+from vesselmotion.vision.edges import EdgeSearch, _background_corrected, _profile_peaks, measure_edges
 
 SUB = 8
 H, W = 40, 48
@@ -78,20 +80,13 @@ def test_the_correction_model_is_exact_for_a_linear_background():
     uniform background, whatever the background's slope."""
     sigma, F, f0, f1 = 0.8, 60.0, 100.0, 4.0
     u = np.linspace(-5, 5, 201)[None, :]
-    B = _ndtr(u / sigma)
+    B = ndtr(u / sigma)
     gauss = np.exp(-0.5 * (u / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi))
     image = F * (1 - B) + f0 * B + f1 * (u * B + sigma**2 * gauss)  # closed form of the blurred product
     plate = f0 + f1 * u
     out = _background_corrected(image.astype(np.float32), plate.astype(np.float32), u.astype(np.float32),
                                 np.array([1.0], np.float32), sigma)
     assert out == pytest.approx(F * (1 - B) + f0 * B, abs=1e-3)
-
-
-def test_ndtr_is_the_normal_cdf():
-    from math import erf, sqrt
-
-    x = np.linspace(-6, 6, 49)
-    assert _ndtr(x) == pytest.approx([0.5 * (1 + erf(v / sqrt(2))) for v in x], abs=2e-7)
 
 
 def test_edges_with_the_target_on_both_sides_are_not_corrected_and_a_wrong_sized_plate_is_refused():

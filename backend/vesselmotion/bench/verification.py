@@ -385,6 +385,26 @@ def _reference_error(ref: ImageResult, scene: Scene) -> np.ndarray | None:
 PLATE_FRAME_INDEX = 1_000_000
 
 
+def _rendered_once(setup: VerificationSetup, folder: Path, stamp_name: str, extra: dict, n_images: int,
+                   render) -> None:
+    """Run ``render`` (which writes ``image_%04d.png`` into ``folder``), then encode them as a
+    clip for "h264", unless the stamp says that this set-up (and ``extra``) is there already."""
+    stamp = folder / stamp_name
+    params = {**asdict(setup), **extra}
+    params.pop("seed_refused")  # how the images are measured, not what they show
+    if stamp.exists() and json.loads(stamp.read_text()) == json.loads(json.dumps(params)):
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("image_*.png"):  # a longer earlier run would leave extra images
+        old.unlink()
+    render()
+    if setup.codec == "h264":
+        with H264Writer(folder / "video.mp4", setup.resolution_wh, Fraction(1), setup.crf) as video:
+            for k in range(n_images):
+                video.write(cv2.cvtColor(cv2.imread(str(folder / f"image_{k:04d}.png")), cv2.COLOR_BGR2RGB))
+    stamp.write_text(json.dumps(params))
+
+
 def _render_plate(setup: VerificationSetup, scene: Scene, folder: Path) -> np.ndarray:
     """Render (or re-use) the background plate, the scene without the cube: as many frames
     as a pose has, each with its own sensor noise (encoded as a clip for "h264"), averaged
@@ -393,24 +413,15 @@ def _render_plate(setup: VerificationSetup, scene: Scene, folder: Path) -> np.nd
     from ..ingest.background import read_background
 
     plate_dir = folder / "plate"
-    stamp = plate_dir / "plate-params.json"
-    params = asdict(setup)
-    params.pop("seed_refused")
     n = int(setup.frames_per_pose)
-    if not (stamp.exists() and json.loads(stamp.read_text()) == json.loads(json.dumps(params))):
-        plate_dir.mkdir(parents=True, exist_ok=True)
-        for old in plate_dir.glob("image_*.png"):
-            old.unlink()
+
+    def render() -> None:
         renderer = FrameRenderer(replace(scene, bodies=()), RenderOptions(seed=setup.seed, supersample=setup.supersample))
-        empty = np.eye(4)
         for k in range(n):
-            rgb = renderer.finish(renderer.render(empty, 0.0), PLATE_FRAME_INDEX + k)
+            rgb = renderer.finish(renderer.render(np.eye(4), 0.0), PLATE_FRAME_INDEX + k)
             cv2.imwrite(str(plate_dir / f"image_{k:04d}.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-        if setup.codec == "h264":
-            with H264Writer(plate_dir / "video.mp4", setup.resolution_wh, Fraction(1), setup.crf) as video:
-                for k in range(n):
-                    video.write(cv2.cvtColor(cv2.imread(str(plate_dir / f"image_{k:04d}.png")), cv2.COLOR_BGR2RGB))
-        stamp.write_text(json.dumps(params))
+
+    _rendered_once(setup, plate_dir, "plate-params.json", {}, n, render)
     spec = plate_dir / "video.mp4" if setup.codec == "h264" else plate_dir / "image_*.png"
     return read_background(spec, setup.resolution_wh, max_frames=n)
 
@@ -418,18 +429,8 @@ def _render_plate(setup: VerificationSetup, scene: Scene, folder: Path) -> np.nd
 def _render(setup: VerificationSetup, scene: Scene, poses: np.ndarray, folder: Path) -> Iterator[np.ndarray | None]:
     """Render (or re-use) the images and yield them greyscale, decoded from the clip for "h264"
     (one at a time: a run of many frames per pose need not hold them all)."""
-    stamp = folder / "bench-params.json"
-    params = {**asdict(setup), "poses": poses.tolist()}
-    params.pop("seed_refused")  # how the images are measured, not what they show
-    if not (stamp.exists() and json.loads(stamp.read_text()) == json.loads(json.dumps(params))):
-        for old in folder.glob("image_*.png"):  # a longer earlier run would leave extra images
-            old.unlink()
-        render_static(scene, poses, folder, RenderOptions(seed=setup.seed, supersample=setup.supersample))
-        if setup.codec == "h264":
-            with H264Writer(folder / "video.mp4", setup.resolution_wh, Fraction(1), setup.crf) as video:
-                for k in range(poses.shape[0]):
-                    video.write(cv2.cvtColor(cv2.imread(str(folder / f"image_{k:04d}.png")), cv2.COLOR_BGR2RGB))
-        stamp.write_text(json.dumps(params))
+    _rendered_once(setup, folder, "bench-params.json", {"poses": poses.tolist()}, poses.shape[0],
+                   lambda: render_static(scene, poses, folder, RenderOptions(seed=setup.seed, supersample=setup.supersample)))
     from ..ingest.sources import open_source
 
     spec, fps = (folder / "video.mp4", None) if setup.codec == "h264" else (folder / "image_*.png", 1.0)
@@ -468,16 +469,16 @@ def run_verification(setup: VerificationSetup, folder, solvers: dict[str, Solver
     backgrounds = {label: plate for label in with_plate}
     detect = DetectConfig(labelling=LabellingConfig(viewing_side=setup.viewing_side, max_tilt_deg=_MAX_TILT_DEG))
     seeds = _operator_seeds(scene, np.repeat(poses, n, axis=0), setup.seed) if setup.seed_refused else None
-    per_image, frames, count = [], [], 0
+    per_image, frames = [], []
     for k, img in enumerate(_render(setup, scene, np.repeat(poses, n, axis=0), folder)):
         frames.append(measure_image(img, scene.camera, scene.vessel, solvers, detect,
                                     None if seeds is None else seeds[k], backgrounds))
-        count += 1
         if len(frames) == n:  # one pose's frames: their mean pose
             per_image.append({label: mean_result([m[label] for m in frames]) for label in solvers})
             frames = []
-    if count != poses.shape[0] * n:
-        raise RuntimeError(f"{folder}: rendered {poses.shape[0] * n} frames but read back {count} images")
+    if len(per_image) != poses.shape[0] or frames:
+        raise RuntimeError(f"{folder}: rendered {poses.shape[0] * n} frames but read back "
+                           f"{len(per_image) * n + len(frames)} images")
     view = in_frame(scene, poses)
     reports = []
     for label in solvers:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.special import ndtr
 
 from .camera import CameraModel
 from .two_step import crowding_separation, two_step_offsets
@@ -393,20 +394,11 @@ def _centroid_offsets(image, xy, normal, coarse, sign, half=None, background=Non
         return c0 + d
     plate = cv2.remap(background, mx[sil], my[sil], cv2.INTER_LINEAR,
                       borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
-    sigma = _blur_sigma(var[sil], half if half is None else np.asarray(half)[sil])
+    half_sil = None if half is None else np.asarray(half)[sil]
+    sigma = _blur_sigma(var[sil], half_sil)
     prof[sil] = _background_corrected(prof[sil], plate, _K[None, :] - d[sil, None], side[sil], sigma)
-    d2, _ = _centroid_steps(prof[sil], c0[sil], np.asarray(sign)[sil], None if half is None else np.asarray(half)[sil])
-    d[sil] = d2
+    d[sil] = _centroid_steps(prof[sil], c0[sil], np.asarray(sign)[sil], half_sil)[0]
     return c0 + d
-
-
-def _ndtr(x: np.ndarray) -> np.ndarray:
-    """The standard normal CDF (Abramowitz & Stegun 7.1.26 for erf: error < 1.5e-7)."""
-    z = np.abs(x) / np.sqrt(2.0)
-    t = 1.0 / (1.0 + 0.3275911 * z)
-    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
-    erf = 1.0 - poly * np.exp(-z * z)
-    return 0.5 * (1.0 + np.sign(x) * erf)
 
 
 def _blur_sigma(var: np.ndarray, half=None) -> float:
@@ -447,7 +439,7 @@ def _background_corrected(prof: np.ndarray, plate: np.ndarray, u: np.ndarray, si
     ``u`` (M, K): the profile's positions relative to the first estimate of the edge.
     """
     s = side[:, None]
-    bg = _ndtr(s * u / sigma).astype(np.float32)
+    bg = ndtr(s * u / sigma).astype(np.float32)
     near = (np.abs(u) <= 1.5).astype(np.float32)
     cnt = np.maximum(near.sum(axis=1), 1.0)
     um = (u * near).sum(axis=1) / cnt
